@@ -1,0 +1,89 @@
+"""Fault-injection stage: commanded joint angles -> actual (faulted) joint angles.
+
+A fault kind is a registered function ``delta_deg(t_s, spec) -> (..., T)``, the angle error in
+degrees added to every faulty joint at times ``t_s``. ``offset`` is the study's fault: a constant
+offset plus an optional ``A sin(2 pi f t)`` disturbance, from ``onset_s`` on. Drift and
+intermittent faults are further kinds.
+
+Labels: 0 = no fault, j = joint j (1-based) faulty. Several faulty joints at once are a boolean
+mask (..., dof); a single-label class exists only where at most one joint is faulty.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence, Union
+
+import torch
+
+from . import _checks
+from .registry import Registry
+
+FAULT_KINDS: Registry = Registry("fault kind")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """What goes wrong on the faulty joint(s): ``offset_deg`` constant error, ``amplitude_deg`` and
+    ``disturbance_hz`` of the sinusoidal disturbance, from ``onset_s`` on."""
+
+    kind: str = "offset"
+    offset_deg: float = 0.5
+    amplitude_deg: float = 0.0
+    disturbance_hz: float = 1.0
+    onset_s: float = 0.0
+
+    def __post_init__(self):
+        FAULT_KINDS.get(self.kind)
+        _checks.finite("offset_deg", self.offset_deg)
+        _checks.non_negative("amplitude_deg", self.amplitude_deg)
+        _checks.non_negative("disturbance_hz", self.disturbance_hz)
+        _checks.non_negative("onset_s", self.onset_s)
+
+
+@FAULT_KINDS.register("offset")
+def offset_delta_deg(t_s: torch.Tensor, spec: FaultSpec) -> torch.Tensor:
+    """``offset + A sin(2 pi f t)`` for t >= onset, else 0; degrees, t_s's shape, float64."""
+    t = t_s.to(torch.float64)
+    delta = spec.offset_deg + spec.amplitude_deg * torch.sin(2 * math.pi * spec.disturbance_hz * t)
+    return torch.where(t >= spec.onset_s, delta, torch.zeros_like(delta))
+
+
+JointsLike = Union[int, Sequence[int], torch.Tensor]
+
+
+def joint_mask(joints: JointsLike, dof: int) -> torch.Tensor:
+    """Faulty joints -> bool mask (dof,). ``joints``: 0 for no fault, a 1-based joint number, or a
+    list of them (several faulty joints at once)."""
+    if isinstance(joints, torch.Tensor):
+        joints = joints.tolist()
+    items = list(joints) if isinstance(joints, (list, tuple)) else [joints]
+    mask = torch.zeros(dof, dtype=torch.bool)
+    for j in items:
+        if isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= dof or (j == 0 and len(items) > 1):
+            raise ValueError(f"joint must be in 1..{dof} (or 0 alone for no fault), got {j!r}")
+        if j:
+            mask[j - 1] = True
+    return mask
+
+
+def label_from_mask(mask: torch.Tensor) -> torch.Tensor:
+    """Single-label class of a (..., dof) mask: 0 if no joint is faulty, else the 1-based joint.
+    Raises if any row has several faulty joints (that task is multi-label)."""
+    count = mask.sum(-1)
+    if (count > 1).any():
+        raise ValueError("several faulty joints in one sample: use a multi-label task")
+    return torch.where(count == 0, 0, mask.to(torch.int64).argmax(-1) + 1).to(torch.int64)
+
+
+def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, spec: FaultSpec) -> torch.Tensor:
+    """Add the fault to the faulty joints, elementwise over any leading dimensions.
+
+    q_rad: (..., dof) commanded angles, radians; t_s: seconds, broadcastable to q_rad.shape[:-1];
+    mask: bool, broadcastable to q_rad.shape, True on faulty joints. Returns the actual angles.
+    """
+    if q_rad.shape[-1] != mask.shape[-1]:
+        raise ValueError(f"mask has {mask.shape[-1]} joints but q_rad has {q_rad.shape[-1]}")
+    delta_rad = torch.deg2rad(FAULT_KINDS.get(spec.kind)(t_s, spec)).to(q_rad.dtype)
+    return q_rad + delta_rad[..., None] * mask.to(q_rad.dtype)

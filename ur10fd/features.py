@@ -1,0 +1,63 @@
+"""Feature stage: end-effector poses (N, 4, 4) metres -> feature vectors (N, F).
+
+A feature kind is a registered :class:`FeatureKind`: its column names and a function of the
+measured pose and, for residual features, the nominal pose of the commanded joints. ``pose_rpy``
+is the study's ``[x, y, z] mm + ZYX [roll, pitch, yaw] deg``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import torch
+
+from .registry import Registry
+
+FEATURES: Registry = Registry("feature kind")
+
+
+@dataclass(frozen=True)
+class FeatureKind:
+    name: str
+    names: tuple[str, ...]
+    fn: Callable[[torch.Tensor, Optional[torch.Tensor]], torch.Tensor]
+    needs_nominal: bool = False
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    def __call__(self, pose: torch.Tensor, nominal: Optional[torch.Tensor] = None) -> torch.Tensor:
+        if pose.ndim < 3 or pose.shape[-2:] != (4, 4):
+            raise ValueError(f"pose must have shape (..., 4, 4), got {tuple(pose.shape)}")
+        if self.needs_nominal and nominal is None:
+            raise ValueError(f"feature kind {self.name!r} needs the nominal pose of the commanded joints")
+        return self.fn(pose, nominal)
+
+
+def register_feature(name: str, names: tuple[str, ...], needs_nominal: bool = False):
+    def deco(fn):
+        FEATURES.register(name)(FeatureKind(name, names, fn, needs_nominal))
+        return fn
+
+    return deco
+
+
+def zyx_euler_deg(R: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) rotation -> (..., 3) ZYX [roll, pitch, yaw] in degrees, as the study:
+    roll = atan2(r32, r33), pitch = atan2(-r31, sqrt(r11^2 + r21^2)), yaw = atan2(r21, r11)."""
+    roll = torch.atan2(R[..., 2, 1], R[..., 2, 2])
+    pitch = torch.atan2(-R[..., 2, 0], torch.sqrt(R[..., 0, 0] ** 2 + R[..., 1, 0] ** 2))
+    yaw = torch.atan2(R[..., 1, 0], R[..., 0, 0])
+    return torch.rad2deg(torch.stack((roll, pitch, yaw), dim=-1))
+
+
+@register_feature("pose_rpy", ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"))
+def pose_rpy(pose: torch.Tensor, nominal: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """The study's features: position in mm and ZYX Euler angles in degrees; (..., 6)."""
+    return torch.cat((pose[..., :3, 3] * 1000.0, zyx_euler_deg(pose[..., :3, :3])), dim=-1)
+
+
+def get_features(name: str) -> FeatureKind:
+    return FEATURES.get(name)
