@@ -1,0 +1,67 @@
+"""Figures (matplotlib, headless): confusion matrix, one-vs-rest ROC curves, training curves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def confusion_figure(cm: Sequence[Sequence[int]], names: Sequence[str], title: str = "Confusion matrix"):
+    n = len(names)
+    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * n, 0.8 + 0.7 * n))
+    ax.imshow(cm, cmap="Blues")
+    peak = max(max(r) for r in cm) or 1
+    for i in range(n):
+        for j in range(n):
+            ax.text(j, i, str(int(cm[i][j])), ha="center", va="center", fontsize=8,
+                    color="white" if cm[i][j] > peak / 2 else "black")
+    ax.set_xticks(range(n), names, rotation=45, ha="right", fontsize=8)
+    ax.set_yticks(range(n), names, fontsize=8)
+    ax.set_xlabel("predicted class")
+    ax.set_ylabel("true class")
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def roc_figure(fpr: Sequence, tpr: Sequence, names: Sequence[str], aucs: Optional[Sequence[float]] = None,
+               title: str = "One-vs-rest ROC"):
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    for k, name in enumerate(names):
+        label = name if aucs is None else f"{name} (AUC {aucs[k]:.4f})"
+        ax.plot(fpr[k].numpy(), tpr[k].numpy(), label=label, lw=1.2)
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8)
+    ax.set_xlabel("false positive rate")
+    ax.set_ylabel("true positive rate")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def curves_figure(history: Sequence[dict]):
+    epochs = [h["epoch"] for h in history]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.5))
+    a1.plot(epochs, [h["train_loss"] for h in history], label="train")
+    a1.plot(epochs, [h["val_loss"] for h in history], label="validation")
+    a1.set_xlabel("epoch")
+    a1.set_ylabel("cross-entropy")
+    a1.set_yscale("log")
+    a1.legend()
+    a2.plot(epochs, [100 * h["val_accuracy"] for h in history], label="validation")
+    a2.set_xlabel("epoch")
+    a2.set_ylabel("accuracy (%)")
+    a2.legend()
+    fig.tight_layout()
+    return fig
+
+
+def save(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,70 @@
+"""Hydra callback: at the end of a multirun write ``summary.csv`` and ``summary.md`` in the sweep directory: each job's overrides and test
+metrics, failed jobs with their error."""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+log = logging.getLogger("ur10fd.sweep")
+
+METRICS = ("accuracy", "precision", "recall", "auroc", "cross_entropy")
+
+
+def collect(sweep_dir: Path) -> list[dict]:
+    """One row per job directory below ``sweep_dir`` (those with metrics.json or error.json)."""
+    rows = []
+    from omegaconf import OmegaConf
+
+    for job in sorted(p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")):
+        overrides = [str(o) for o in OmegaConf.load(job / ".hydra" / "overrides.yaml")]
+        row: dict[str, Any] = {"job": str(job.relative_to(sweep_dir)), "overrides": " ".join(overrides)}
+        if (job / "metrics.json").is_file():
+            m = json.loads((job / "metrics.json").read_text())
+            row.update(status="completed", epochs=m.get("epochs_run"), wall_time_s=round(m.get("wall_time_s", 0.0), 2))
+            row.update({k: m["test"][k] for k in METRICS})
+            row["error"] = ""
+        elif (job / "error.json").is_file():
+            row.update(status="failed", error=json.loads((job / "error.json").read_text()).get("error", ""))
+        else:
+            row.update(status="incomplete", error="no metrics.json or error.json")
+        rows.append(row)
+    return rows
+
+
+def write_summary(sweep_dir: Path) -> list[dict]:
+    rows = collect(sweep_dir)
+    cols = ["job", "overrides", "status", *METRICS, "epochs", "wall_time_s", "error"]
+    with open(sweep_dir / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: r.get(c, "") for c in cols})
+    lines = ["| overrides | status | accuracy % | precision % | recall % | AUC % | cross-entropy | epochs | wall s | error |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        if r["status"] == "completed":
+            pct = " | ".join(f"{100 * r[k]:.2f}" for k in METRICS[:4])
+            lines.append(f"| {r['overrides']} | completed | {pct} | {r['cross_entropy']:.4f} | {r['epochs']} | "
+                         f"{r['wall_time_s']} | |")
+        else:
+            lines.append(f"| {r['overrides']} | {r['status']} | | | | | | | | {r['error']} |")
+    (sweep_dir / "summary.md").write_text("\n".join(lines) + "\n")
+    return rows
+
+
+class SweepSummary(Callback):
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        rows = write_summary(sweep_dir)
+        failed = [r for r in rows if r["status"] != "completed"]
+        print(f"ur10fd: sweep summary of {len(rows)} jobs ({len(failed)} failed) -> {sweep_dir / 'summary.md'}")
+        if failed:
+            sys.exit(1)

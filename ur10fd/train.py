@@ -1,0 +1,41 @@
+"""``python -m ur10fd.train [-m] key=value ...``: train one model per job (Hydra).
+
+Thin on purpose: compose the config, run :func:`ur10fd.tasks.train` in Hydra's run directory,
+print one closing line. A bad value stops the job with one line; in a sweep, a failing job is
+recorded (``error.json``, the sweep summary) and the other jobs still run.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from .config import TrainConfig, register_schema
+from .entry import preflight, run_job
+
+register_schema()
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+@hydra.main(config_path=CONF_DIR, config_name="train", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    from . import tasks
+
+    def closing(result: dict, out_dir: Path) -> str:
+        t = result["test"]
+        return (f"test accuracy {100 * t['accuracy']:.2f} %, macro AUC {100 * t['auroc']:.2f} %, "
+                f"cross-entropy {t['cross_entropy']:.4f} ({result['epochs_run']} epochs, best {result['best_epoch']}, "
+                f"{result['wall_time_s']:.1f} s) -> {out_dir}")
+
+    result = run_job("ur10fd.train", lambda out, ov: tasks.train(cfg, out, ov), closing)
+    # The sweep objective (an Optuna sweeper minimises or maximises it).
+    return float("nan") if result is None else float(result["test"]["accuracy"])
+
+
+if __name__ == "__main__":
+    preflight("ur10fd.train", sys.argv[1:], TrainConfig, CONF_DIR)
+    main()

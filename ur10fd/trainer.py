@@ -1,0 +1,143 @@
+"""The training loop: cross-entropy on batches from any :class:`~ur10fd.data.BatchSource`, validation
+every epoch, early stopping on the validation loss with best-weights restore, exact resume."""
+
+from __future__ import annotations
+
+import copy
+import logging
+import sys
+import time
+from typing import Callable, Optional
+
+import torch
+from torch import nn
+
+log = logging.getLogger("ur10fd.train")
+
+
+class Progress:
+    """A one-line progress bar on a terminal; periodic log lines otherwise."""
+
+    def __init__(self, total: int, mode: str = "auto", log_every: int = 50, stream=None):
+        self.total, self.log_every = total, log_every
+        self.stream = stream or sys.stderr
+        if mode == "auto":
+            mode = "bar" if getattr(self.stream, "isatty", lambda: False)() else "log"
+        self.mode = mode
+        self._last = 0.0
+
+    def update(self, epoch: int, train_loss: float, val_loss: float, val_acc: float) -> None:
+        text = f"epoch {epoch}/{self.total}  loss {train_loss:.4g}  val_loss {val_loss:.4g}  val_acc {100 * val_acc:.2f}%"
+        if self.mode == "bar":
+            now = time.monotonic()
+            if now - self._last < 0.1 and epoch < self.total:
+                return
+            self._last = now
+            width = 24
+            done = int(width * epoch / self.total)
+            self.stream.write(f"\r[{'#' * done}{'.' * (width - done)}] {text}   ")
+            self.stream.flush()
+        elif self.mode == "log" and (epoch % self.log_every == 0 or epoch == 1):
+            log.info(text)
+
+    def close(self) -> None:
+        if self.mode == "bar":
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class Trainer:
+    """Trains ``model`` with ``optimizer`` on ``source``; validates on (X_val, y_val) every epoch.
+
+    Stops after ``patience`` epochs without a validation-loss improvement or at ``max_epochs``,
+    then restores the best-validation weights. ``on_epoch(record)`` is called after each epoch
+    (loggers, checkpoints).
+    """
+
+    def __init__(self, model: nn.Module, optimizer: torch.optim.Optimizer, source, X_val: torch.Tensor,
+                 y_val: torch.Tensor, max_epochs: int, patience: int,
+                 on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None):
+        self.model, self.optimizer, self.source = model, optimizer, source
+        self.X_val, self.y_val = X_val.to(torch.float32), y_val
+        self.max_epochs, self.patience = int(max_epochs), int(patience)
+        self.on_epoch, self.progress = on_epoch, progress
+        self.loss_fn = nn.CrossEntropyLoss()
+        self.epoch = 0
+        self.best_val_loss = float("inf")
+        self.best_epoch = 0
+        self.bad_epochs = 0
+        self.best_model_state: Optional[dict] = None
+        self.history: list[dict] = []
+        self.stopped_early = False
+
+    # ----------------------------------------------------------------------------------------
+    def train_epoch(self) -> float:
+        self.model.train()
+        total, count = 0.0, 0
+        closure_opt = getattr(self.optimizer, "needs_closure", False)
+        for X, y in self.source:
+            if closure_opt:
+                def closure(X=X, y=y):
+                    self.optimizer.zero_grad(set_to_none=False)
+                    loss = self.loss_fn(self.model(X), y)
+                    loss.backward()
+                    return loss
+
+                loss = self.optimizer.step(closure)
+            else:
+                self.optimizer.zero_grad(set_to_none=True)
+                loss = self.loss_fn(self.model(X), y)
+                loss.backward()
+                self.optimizer.step()
+            total += float(loss.detach()) * len(y)
+            count += len(y)
+        return total / max(count, 1)
+
+    @torch.no_grad()
+    def validate(self) -> tuple[float, float]:
+        self.model.eval()
+        logits = self.model(self.X_val)
+        loss = float(self.loss_fn(logits, self.y_val))
+        acc = float((logits.argmax(1) == self.y_val).double().mean())
+        return loss, acc
+
+    def fit(self) -> None:
+        t0 = time.perf_counter()
+        while self.epoch < self.max_epochs and not self.stopped_early:
+            train_loss = self.train_epoch()
+            val_loss, val_acc = self.validate()
+            self.epoch += 1
+            if val_loss < self.best_val_loss:
+                self.best_val_loss, self.best_epoch, self.bad_epochs = val_loss, self.epoch, 0
+                self.best_model_state = copy.deepcopy(self.model.state_dict())
+            else:
+                self.bad_epochs += 1
+            self.stopped_early = self.bad_epochs >= self.patience
+            record = {"epoch": self.epoch, "train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc,
+                      "lr": float(self.optimizer.param_groups[0]["lr"]), "time_s": time.perf_counter() - t0}
+            self.history.append(record)
+            if self.progress is not None:
+                self.progress.update(self.epoch, train_loss, val_loss, val_acc)
+            if self.on_epoch is not None:
+                self.on_epoch(record)
+        if self.progress is not None:
+            self.progress.close()
+
+    def restore_best(self) -> None:
+        if self.best_model_state is not None:
+            self.model.load_state_dict(self.best_model_state)
+
+    # ----------------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"epoch": self.epoch, "best_val_loss": self.best_val_loss, "best_epoch": self.best_epoch,
+                "bad_epochs": self.bad_epochs, "best_model_state": self.best_model_state,
+                "history": self.history, "stopped_early": self.stopped_early}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.epoch = int(state["epoch"])
+        self.best_val_loss = float(state["best_val_loss"])
+        self.best_epoch = int(state["best_epoch"])
+        self.bad_epochs = int(state["bad_epochs"])
+        self.best_model_state = state["best_model_state"]
+        self.history = list(state["history"])
+        self.stopped_early = bool(state.get("stopped_early", False))
