@@ -23,6 +23,6 @@ data:
   source: fixed      # fixed: the study's data set (70/15/15 split); on_the_fly: fresh samples each batch
   batch_size: 256
 trainer:
-  max_epochs: 400
-  patience: 50
+  max_epochs: 2000
+  patience: 200
 resume: null

@@ -39,8 +39,8 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
         print(f"{prog}: error: {one_line}", file=sys.stderr)
         if not multirun:
             if not isinstance(exc, ValueError):
-                log.debug(traceback.format_exc())
-            sys.exit(2 if isinstance(exc, ValueError) else 1)
+                raise  # not a user error: show the traceback
+            sys.exit(2)
         log.error("job failed: %s", one_line)
         return None
     print(f"{prog}: {closing(result, out_dir)}")

@@ -57,7 +57,7 @@ class TrainGDX(torch.optim.Optimizer):
         params = self._params()
         if st["perf"] is None or any("grad" not in self.state[p] for p in params):
             with torch.enable_grad():
-                st["perf"] = float(closure())
+                st["perf"] = float(closure().detach())
             for p in params:
                 self.state[p]["grad"] = p.grad.detach().clone()
                 self.state[p]["dX"] = -lr * p.grad.detach().clone()
@@ -68,7 +68,7 @@ class TrainGDX(torch.optim.Optimizer):
             s["dX"] = mc * s["dX"] - (1 - mc) * lr * s["grad"]
             p.add_(s["dX"])
         with torch.enable_grad():
-            perf2 = float(closure())
+            perf2 = float(closure().detach())
         if perf2 / max(perf, 1e-300) > group["max_perf_inc"]:
             lr = lr * group["lr_dec"]
             for p, p_old in zip(params, old):

@@ -144,10 +144,12 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
         log.info("resumed from %s at epoch %d", cfg.resume, trainer.epoch)
     try:
         trainer.fit()
-    finally:
+    except BaseException:
+        # nothing already done is lost: the epochs so far stay resumable
         checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
-        if trainer.best_model_state is None:
-            tb.close()
+        tb.close()
+        raise
+    checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
     trainer.restore_best()
     checkpoint.save_atomic(make_ckpt("best"), ckpt_dir / "best.pt")
 
