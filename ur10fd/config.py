@@ -33,6 +33,7 @@ class DataConfig:
     train_fraction: float = 0.70
     val_fraction: float = 0.15
     batch_size: Optional[int] = 256  # null: full batch
+    n_batches: Optional[int] = None  # fixed source: cut each epoch into this many batches (overrides batch_size)
     batches_per_epoch: int = 20  # on_the_fly only
 
 
@@ -43,6 +44,7 @@ class ModelConfig:
     activation: str = "tanh"
     input_map: bool = True  # MATLAB's internal [0, 1] -> [-1, 1] input mapping
     dropout: float = 0.0
+    init: str = "torch"  # torch | nguyen_widrow (MATLAB's initnw)
 
 
 @dataclass
@@ -55,6 +57,9 @@ class OptimConfig:
     lr_dec: float = 0.7  # traingdx
     max_perf_inc: float = 1.04  # traingdx: a step that raises the loss by more is undone
     full_batch: bool = False  # MATLAB trainers use the whole train split every epoch
+    schedule: str = "none"  # none | cosine (anneal lr to lr * min_lr_ratio over trainer.max_epochs)
+    min_lr_ratio: float = 0.01
+    perf: str = "sample"  # loss normalisation: sample (mean over samples) | element (MATLAB: / classes too)
 
 
 @dataclass
@@ -83,12 +88,47 @@ class TrainConfig:
     optim: OptimConfig = field(default_factory=OptimConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     resume: Optional[str] = None  # path to a last.pt to continue
+    tag: str = ""  # a free label (the protocol's name in experiments/), carried into metrics.json
+
+
+@dataclass
+class EvalDisturbanceConfig:
+    amplitude_deg: Optional[float] = None
+    freq_hz: Optional[float] = None
+
+
+@dataclass
+class EvalTrajectoryConfig:
+    kind: Optional[str] = None
+    start_deg: Optional[List[float]] = None
+    end_deg: Optional[List[float]] = None
+    duration_s: Optional[float] = None
+
+
+@dataclass
+class EvalConfig:
+    """``python -m ur10fd.evaluate``: every scenario key left null takes the checkpoint's own
+    training value (the study's 200 Hz / 0.5 deg path for its exported network)."""
+
+    checkpoint: str = "???"  # a ur10fd checkpoint (.pt) or the study's exported network (.json)
+    which: str = "best"  # best | last weights of a ur10fd checkpoint
+    freq: Optional[float] = None
+    fault_deg: Optional[float] = None
+    disturbance: EvalDisturbanceConfig = field(default_factory=EvalDisturbanceConfig)
+    trajectory: EvalTrajectoryConfig = field(default_factory=EvalTrajectoryConfig)
+    features: Optional[str] = None
+    urdf: Optional[str] = None
+    split: str = "all"  # all: the whole scenario data set (the study's Table VI); test: the training split's test part
+    seed: Optional[int] = None  # split seed for split=test (null: the checkpoint's)
+    figures: bool = True
 
 
 def register_schema() -> None:
     from hydra.core.config_store import ConfigStore
 
-    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+    cs = ConfigStore.instance()
+    cs.store(name="train_schema", node=TrainConfig)
+    cs.store(name="eval_schema", node=EvalConfig)
 
 
 # --------------------------------------------------------------------------------------------
@@ -126,14 +166,19 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], Any]] = {
     "model.activation": (lambda v: v in ("tanh", "sigmoid", "relu", "gelu", "silu"), "one of tanh, sigmoid, relu, gelu, silu"),
     "model.dropout": (lambda v: 0 <= v < 1, "a probability in [0, 1)"),
     "optim.name": (_registry_check("ur10fd.optim", "OPTIMIZERS"), lambda: _allowed("ur10fd.optim", "OPTIMIZERS")),
+    "model.init": (lambda v: v in ("torch", "nguyen_widrow"), "one of torch, nguyen_widrow"),
+    "optim.perf": (lambda v: v in ("sample", "element"), "one of sample, element"),
+    "optim.schedule": (lambda v: v in ("none", "cosine"), "one of none, cosine"),
+    "optim.min_lr_ratio": (lambda v: 0 < v <= 1, "a ratio in (0, 1]"),
     "optim.lr": (_gt0, "a learning rate > 0"),
     "optim.weight_decay": (_ge0, "a weight decay >= 0"),
     "optim.momentum": (lambda v: 0 <= v < 1, "a momentum in [0, 1)"),
     "data.source": (lambda v: v in ("fixed", "on_the_fly"), "one of fixed, on_the_fly"),
     "data.train_fraction": (_frac, "a fraction in (0, 1)"),
     "data.val_fraction": (_frac, "a fraction in (0, 1)"),
-    "data.batch_size": (lambda v: v is None or v >= 1, "null (full batch) or an integer >= 1"),
+    "data.batch_size": (lambda v: v >= 1, "null (full batch) or an integer >= 1"),
     "data.batches_per_epoch": (lambda v: v >= 1, "an integer >= 1"),
+    "data.n_batches": (lambda v: v >= 1, "null or an integer >= 1"),
     "trainer.max_epochs": (lambda v: v >= 1, "an integer >= 1"),
     "trainer.patience": (lambda v: v >= 1, "an integer >= 1"),
     "trainer.progress": (lambda v: v in ("auto", "bar", "log", "none"), "one of auto, bar, log, none"),
@@ -143,9 +188,16 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], Any]] = {
 }
 
 
+CHECKS.update({
+    "split": (lambda v: v in ("all", "test"), "one of all, test"),
+    "which": (lambda v: v in ("best", "last"), "one of best, last"),
+})
+
+
 def check_value(key: str, value: Any) -> None:
-    """Raise ``ValueError("key=value: must be ...")`` if ``value`` is out of range for ``key``."""
-    if key not in CHECKS:
+    """Raise ``ValueError("key=value: must be ...")`` if ``value`` is out of range for ``key``.
+    ``None`` passes (an evaluation key left to the checkpoint's value)."""
+    if key not in CHECKS or value is None:
         return
     ok, allowed = CHECKS[key]
     try:

@@ -84,10 +84,10 @@ def check_overrides(args: list[str], schema, conf_dir: str | Path) -> None:
                 if v not in groups[key] and not (key == "experiment" and v is None):
                     raise ValueError(f"{key}={v} is not allowed: must be one of {', '.join(groups[key])}")
             continue
-        if OmegaConf.select(base, key, default="__missing__") == "__missing__":
-            parent, _, leaf = key.rpartition(".")
-            node = OmegaConf.select(base, parent) if parent else base
-            known = ", ".join(sorted(node.keys())) if hasattr(node, "keys") else ""
+        parent, _, leaf = key.rpartition(".")
+        node = OmegaConf.select(base, parent) if parent else base
+        if not OmegaConf.is_dict(node) or leaf not in node.keys():
+            known = ", ".join(sorted(node.keys())) if OmegaConf.is_dict(node) else ""
             raise ValueError(f"unknown key {key!r}; allowed{' under ' + parent if parent else ''}: {known}")
         for v in values:
             trial = OmegaConf.structured(schema)

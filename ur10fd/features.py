@@ -61,3 +61,13 @@ def pose_rpy(pose: torch.Tensor, nominal: Optional[torch.Tensor] = None) -> torc
 
 def get_features(name: str) -> FeatureKind:
     return FEATURES.get(name)
+
+
+@register_feature("pose_quat", ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz"))
+def pose_quat(pose: torch.Tensor, nominal: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """Position in mm and the unit quaternion (w first, w >= 0): no Euler singularity; (..., 7)."""
+    from pytorch_kinematics.transforms import matrix_to_quaternion
+
+    q = matrix_to_quaternion(pose[..., :3, :3])
+    q = torch.where(q[..., :1] < 0, -q, q)  # one of the two equivalent signs
+    return torch.cat((pose[..., :3, 3] * 1000.0, q), dim=-1)

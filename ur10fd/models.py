@@ -34,7 +34,7 @@ class FeedForward(nn.Module):
     one activation, a linear output of logits."""
 
     def __init__(self, in_features: int, n_classes: int, hidden: Sequence[int], activation: str = "tanh",
-                 input_map: bool = False, dropout: float = 0.0):
+                 input_map: bool = False, dropout: float = 0.0, init: str = "torch"):
         super().__init__()
         if in_features < 1 or n_classes < 2:
             raise ValueError(f"need in_features >= 1 and n_classes >= 2, got {in_features} and {n_classes}")
@@ -56,23 +56,46 @@ class FeedForward(nn.Module):
             width = h
         layers.append(nn.Linear(width, n_classes))
         self.net = nn.Sequential(*layers)
+        if init == "nguyen_widrow":
+            nguyen_widrow_(self)
+        elif init != "torch":
+            raise ValueError(f"init must be one of torch, nguyen_widrow; got {init!r}")
 
     def forward(self, u: torch.Tensor) -> torch.Tensor:
         return self.net(u * self.in_gain + self.in_bias)
 
 
+@torch.no_grad()
+def nguyen_widrow_(model: "FeedForward") -> None:
+    """MATLAB's ``initnw`` for the hidden layers (inputs in [-1, 1], tansig active region
+    [-2, 2]): weight rows of norm 0.7 S^(1/R) in random directions, biases evenly spaced; the
+    output layer as ``rands`` (uniform in [-1, 1]), as patternnet's softmax layer gets."""
+    linears = [m for m in model.net if isinstance(m, nn.Linear)]
+    for lin in linears[:-1]:
+        S, R = lin.weight.shape
+        magw = 0.7 * S ** (1.0 / R)
+        w = torch.rand(S, R) * 2 - 1
+        w = magw * w / w.norm(dim=1, keepdim=True).clamp_min(1e-12)
+        b = magw * torch.linspace(-1, 1, S) * torch.sign(w[:, 0]) if S > 1 else torch.zeros(1)
+        lin.weight.copy_(2.0 * w)  # scale [-1, 1] to tansig's active range [-2, 2]
+        lin.bias.copy_(2.0 * b)
+    out = linears[-1]
+    out.weight.uniform_(-1, 1)
+    out.bias.uniform_(-1, 1)
+
+
 @MODELS.register("bpnn")
 def bpnn(in_features: int, n_classes: int, hidden: Sequence[int] = (13, 13), activation: str = "tanh",
-         input_map: bool = True) -> FeedForward:
-    """The study's back-propagation network, 6-13-13-7 by default."""
-    return FeedForward(in_features, n_classes, hidden, activation, input_map)
+         input_map: bool = True, init: str = "torch") -> FeedForward:
+    """The study's back-propagation network, 6-13-13-7 by default (``init="nguyen_widrow"``: MATLAB's)."""
+    return FeedForward(in_features, n_classes, hidden, activation, input_map, init=init)
 
 
 @MODELS.register("mlp")
 def mlp(in_features: int, n_classes: int, hidden: Sequence[int] = (128, 128, 128), activation: str = "gelu",
-        input_map: bool = True, dropout: float = 0.0) -> FeedForward:
+        input_map: bool = True, dropout: float = 0.0, init: str = "torch") -> FeedForward:
     """A wider multilayer perceptron."""
-    return FeedForward(in_features, n_classes, hidden, activation, input_map, dropout)
+    return FeedForward(in_features, n_classes, hidden, activation, input_map, dropout, init)
 
 
 def build_model(name: str, in_features: int, n_classes: int, **kwargs) -> nn.Module:

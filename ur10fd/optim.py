@@ -92,5 +92,110 @@ def traingdx(params: Iterable, lr: float = 0.01, momentum: float = 0.9, lr_inc: 
     return TrainGDX(params, lr, momentum, lr_inc, lr_dec, max_perf_inc)
 
 
+class TrainSCG(torch.optim.Optimizer):
+    """MATLAB ``trainscg`` (Moller's scaled conjugate gradient, patternnet's default trainer), one
+    iteration per ``step``, following trainscg.m: sigma = 5e-5, lambda = 5e-7, a restart to the
+    steepest descent every ``n_weights`` iterations. Works on the flattened parameter vector."""
+
+    needs_closure = True
+
+    def __init__(self, params, sigma: float = 5e-5, lambda_: float = 5e-7):
+        super().__init__(params, dict(lr=0.0, sigma=sigma, lambda_=lambda_))
+        self.state["scg"] = {"init": False}
+
+    def _params(self):
+        return [p for group in self.param_groups for p in group["params"]]
+
+    def _get(self) -> torch.Tensor:
+        return torch.cat([p.detach().reshape(-1) for p in self._params()])
+
+    def _set(self, x: torch.Tensor) -> None:
+        i = 0
+        for p in self._params():
+            n = p.numel()
+            p.copy_(x[i:i + n].view_as(p))
+            i += n
+
+    def _eval(self, closure, x: torch.Tensor) -> tuple[float, torch.Tensor]:
+        """perf and NEGATIVE gradient at x (MATLAB's gX)."""
+        self._set(x)
+        with torch.enable_grad():
+            perf = float(closure().detach())
+        g = torch.cat([(p.grad if p.grad is not None else torch.zeros_like(p)).detach().reshape(-1).to(torch.float64)
+                       for p in self._params()])
+        return perf, -g
+
+    @torch.no_grad()
+    def step(self, closure: Callable[[], torch.Tensor]) -> torch.Tensor:  # type: ignore[override]
+        st = self.state["scg"]
+        group = self.param_groups[0]
+        sigma = group["sigma"]
+        if not st["init"]:
+            X = self._get().to(torch.float64)
+            perf, gX = self._eval(closure, X)
+            st.update(init=True, X=X, perf=perf, gX=gX, dX=gX.clone(), success=True, lambdak=group["lambda_"],
+                      lambdab=0.0, deltak=0.0, epoch=0)
+        X, perf, gX, dX = st["X"], st["perf"], st["gX"], st["dX"]
+        lambdak, lambdab, deltak = st["lambdak"], st["lambdab"], st["deltak"]
+        st["epoch"] += 1
+        normdX = float(dX.norm())
+        if normdX == 0.0:  # at a stationary point: nothing to do
+            self._set(X)
+            return torch.tensor(perf)
+        if st["success"]:
+            sigmak = sigma / normdX
+            _, gX_temp = self._eval(closure, X + sigmak * dX)
+            sk = (gX - gX_temp) / sigmak
+            deltak = float(dX @ sk)
+        deltak = deltak + (lambdak - lambdab) * normdX ** 2
+        if deltak <= 0:
+            lambdab = 2 * (lambdak - deltak / normdX ** 2)
+            deltak = -deltak + lambdak * normdX ** 2
+            lambdak = lambdab
+        muk = float(dX @ gX)
+        alphak = muk / deltak
+        X_temp = X + alphak * dX
+        perf_temp, gX_temp = self._eval(closure, X_temp)
+        difk = 2 * deltak * (perf - perf_temp) / (muk ** 2) if muk != 0 else -1.0
+        if difk >= 0:
+            gX_old = gX
+            X, perf, gX = X_temp, perf_temp, gX_temp
+            lambdab = 0.0
+            st["success"] = True
+            if st["epoch"] % X.numel() == 0:
+                dX = gX.clone()
+            else:
+                betak = float(gX @ gX - gX @ gX_old) / muk
+                dX = gX + betak * dX
+            normdX = float(dX.norm())
+            if difk >= 0.75:
+                lambdak = 0.25 * lambdak
+        else:
+            lambdab = lambdak
+            st["success"] = False
+        if difk < 0.25 and normdX > 0:
+            lambdak = lambdak + deltak * (1 - difk) / normdX ** 2
+        self._set(X)
+        st.update(X=X, perf=perf, gX=gX, dX=dX, lambdak=lambdak, lambdab=lambdab, deltak=deltak)
+        return torch.tensor(perf)
+
+
+@OPTIMIZERS.register("trainscg")
+def trainscg(params: Iterable, sigma: float = 5e-5, lambda_: float = 5e-7, **_) -> TrainSCG:
+    return TrainSCG(params, sigma, lambda_)
+
+
 def build_optimizer(name: str, params: Iterable, **kwargs) -> torch.optim.Optimizer:
     return OPTIMIZERS.get(name)(params, **kwargs)
+
+
+def build_scheduler(name: str, optimizer: torch.optim.Optimizer, max_epochs: int, min_lr_ratio: float = 0.01):
+    """A per-epoch learning-rate schedule, or None. ``cosine``: from lr to lr * min_lr_ratio."""
+    if name == "none":
+        return None
+    if name == "cosine":
+        if getattr(optimizer, "needs_closure", False):
+            raise ValueError("optim.schedule=cosine is not allowed with a MATLAB trainer (traingdx, trainscg adapt their own step)")
+        base = optimizer.param_groups[0]["lr"]
+        return torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max_epochs, eta_min=base * min_lr_ratio)
+    raise ValueError(f"optim.schedule must be one of none, cosine; got {name!r}")

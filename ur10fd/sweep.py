@@ -28,8 +28,9 @@ def collect(sweep_dir: Path) -> list[dict]:
         row: dict[str, Any] = {"job": str(job.relative_to(sweep_dir)), "overrides": " ".join(overrides)}
         if (job / "metrics.json").is_file():
             m = json.loads((job / "metrics.json").read_text())
-            row.update(status="completed", epochs=m.get("epochs_run"), wall_time_s=round(m.get("wall_time_s", 0.0), 2))
-            row.update({k: m["test"][k] for k in METRICS})
+            row.update(status="completed", epochs=m.get("epochs_run", ""), wall_time_s=round(m.get("wall_time_s", 0.0), 2))
+            scores = m.get("test") or m.get("metrics") or {}
+            row.update({k: scores.get(k) for k in METRICS})
             row["error"] = ""
         elif (job / "error.json").is_file():
             row.update(status="failed", error=json.loads((job / "error.json").read_text()).get("error", ""))

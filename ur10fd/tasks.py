@@ -27,7 +27,7 @@ from .kinematics import load_robot
 from .metrics import classification_metrics, posteriors, roc_curves
 from .models import build_model
 from .normalisation import MinMaxScaler
-from .optim import build_optimizer
+from .optim import build_optimizer, build_scheduler
 from .tblog import TensorBoardRun
 from .trainer import Progress, Trainer
 from .trajectory import make_trajectory
@@ -97,6 +97,8 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     U = scaler(ds.X).to(torch.float32)
     n_classes = robot.dof + 1
     batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
+    if batch_size is not None and cfg.data.n_batches and cfg.data.source == "fixed":
+        batch_size = math.ceil(len(tr) / cfg.data.n_batches)
     if cfg.data.source == "fixed":
         source = FixedBatches(U[tr], ds.y[tr], n_classes, batch_size=batch_size, seed=cfg.seed + 1)
     else:
@@ -107,8 +109,10 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     if cfg.model.name == "bpnn":
         model_kwargs.pop("dropout", None)
     model = build_model(cfg.model.name, feats.dim, n_classes, **model_kwargs)
-    optim_kwargs = {k: v for k, v in to_plain(cfg.optim).items() if k not in ("name", "full_batch")}
+    optim_kwargs = {k: v for k, v in to_plain(cfg.optim).items()
+                    if k not in ("name", "full_batch", "perf", "schedule", "min_lr_ratio")}
     optimizer = build_optimizer(cfg.optim.name, model.parameters(), **optim_kwargs)
+    scheduler = build_scheduler(cfg.optim.schedule, optimizer, cfg.trainer.max_epochs, cfg.optim.min_lr_ratio)
 
     tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
     ckpt_dir = out_dir / "checkpoints"
@@ -120,6 +124,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
                 "model": {"name": cfg.model.name, "kwargs": model_kwargs, "in_features": feats.dim,
                           "n_classes": n_classes, "state": state},
                 "optimizer": optimizer.state_dict(), "trainer": trainer.state_dict(),
+                "scheduler": None if scheduler is None else scheduler.state_dict(),
                 "rng": checkpoint.rng_state(source.state_dict()), "config": plain_cfg,
                 "scaler": scaler.state_dict(), "feature_names": list(feats.names), "class_names": ds.class_names,
                 "robot": {"name": robot.name, "dof": robot.dof, "joint_names": robot.joint_names}}
@@ -133,10 +138,13 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
 
     progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
     trainer = Trainer(model, optimizer, source, U[va], ds.y[va], cfg.trainer.max_epochs, cfg.trainer.patience,
-                      on_epoch=on_epoch, progress=progress)
+                      on_epoch=on_epoch, progress=progress, scheduler=scheduler,
+                      loss_scale=1.0 / n_classes if cfg.optim.perf == "element" else 1.0)
     if ckpt is not None:
         model.load_state_dict(ckpt["model"]["state"])
         optimizer.load_state_dict(ckpt["optimizer"])
+        if scheduler is not None:
+            scheduler.load_state_dict(ckpt["scheduler"])
         trainer.load_state_dict(ckpt["trainer"])
         trainer.stopped_early = trainer.bad_epochs >= trainer.patience
         checkpoint.set_rng_state(ckpt["rng"])
@@ -218,3 +226,99 @@ def _json_default(o):
     if isinstance(o, float) and math.isnan(o):
         return None
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+# --------------------------------------------------------------------------------------------
+# Evaluation of a saved model on any scenario
+# --------------------------------------------------------------------------------------------
+SCENARIO_KEYS = ("freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "features", "urdf",
+                 "trajectory.kind", "trajectory.start_deg", "trajectory.end_deg", "trajectory.duration_s", "seed")
+
+
+def scenario_config(eval_cfg: DictConfig, train_config: Optional[dict]) -> DictConfig:
+    """The training config the evaluation scenario differs from (the checkpoint's, or the study's
+    defaults for its exported network), with every non-null evaluation key applied."""
+    base = OmegaConf.structured(TrainConfig)
+    if train_config is not None:
+        base = OmegaConf.merge(base, train_config)
+    for key in SCENARIO_KEYS:
+        v = OmegaConf.select(eval_cfg, key)
+        if v is not None:
+            OmegaConf.update(base, key, v, merge=False)
+    return base
+
+
+def check_servable(diag, scen: DictConfig, robot) -> None:
+    """Refuse a scenario the model cannot serve: other features, another robot."""
+    if scen.features != diag.feature:
+        raise ValueError(f"features={scen.features} cannot be served: {diag.source} was trained on features={diag.feature}")
+    trained_urdf = (diag.config or {}).get("urdf")
+    if robot.dof + 1 != len(diag.class_names) or robot.dof != diag.robot_dof:
+        raise ValueError(f"urdf={scen.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
+    if scen.urdf != trained_urdf:
+        trained = load_robot(trained_urdf)
+        if trained.joint_names != robot.joint_names or not torch.allclose(
+                trained.fk(torch.zeros(1, robot.dof, dtype=torch.float64)),
+                robot.fk(torch.zeros(1, robot.dof, dtype=torch.float64))):
+            raise ValueError(f"urdf={scen.urdf} is another robot than the one {diag.source} was trained on "
+                             f"({trained_urdf or 'urdf/ur10.urdf'})")
+
+
+def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
+    """Score a checkpoint (or the exported network) on a scenario; writes metrics.json and figures."""
+    from .checkpoint import load_diagnoser
+
+    validate_eval(cfg)
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_flush_denormal(True)
+    diag = load_diagnoser(cfg.checkpoint, cfg.which)
+    scen = scenario_config(cfg, diag.config)
+    validate(scen)
+    robot, traj, spec = build_scenario(scen)
+    check_servable(diag, scen, robot)
+    ds = scenario_dataset(traj, scen.freq, spec, robot, scen.features)
+    if cfg.split == "test":
+        if diag.config is None:
+            raise ValueError("split=test needs a ur10fd checkpoint (the exported network has no recorded split); use split=all")
+        _, _, idx = stratified_split(ds.y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
+    else:
+        idx = torch.arange(len(ds))
+    logits = diag.logits(ds.X[idx])
+    m = classification_metrics(logits, ds.y[idx])
+    names = ds.class_names
+    result = {
+        "status": "completed",
+        "checkpoint": diag.source,
+        "checkpoint_kind": diag.kind,
+        "split": cfg.split,
+        "scenario": {"freq": scen.freq, "fault_deg": scen.fault_deg,
+                     "amplitude_deg": scen.disturbance.amplitude_deg, "disturbance_hz": scen.disturbance.freq_hz,
+                     "trajectory": to_plain(scen.trajectory), "features": scen.features, "urdf": scen.urdf},
+        "metrics": m,
+        "per_class_recall": dict(zip(names, m["per_class_recall"])),
+        "class_names": names,
+        "trained_on": None if diag.config is None else {k: diag.config.get(k) for k in
+                                                        ("freq", "fault_deg", "disturbance", "seed", "tag")},
+        "config": to_plain(cfg),
+        "output_dir": str(out_dir),
+        "ur10fd_version": __version__,
+    }
+    if cfg.figures:
+        fpr, tpr = roc_curves(logits, ds.y[idx])
+        plots.save(plots.confusion_figure(m["confusion_matrix"], names, "Confusion matrix"), out_dir / "figures" / "confusion_matrix.png")
+        plots.save(plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr)), out_dir / "figures" / "roc.png")
+    result["wall_time_s"] = time.perf_counter() - t0
+    write_json(out_dir / "metrics.json", result)
+    return result
+
+
+def validate_eval(cfg: DictConfig) -> None:
+    from .config import CHECKS, check_value
+
+    if OmegaConf.is_missing(cfg, "checkpoint") or not cfg.checkpoint:
+        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the study's exported .json)")
+    for key in CHECKS:
+        v = OmegaConf.select(cfg, key, default=None)
+        check_value(key, v)

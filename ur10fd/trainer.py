@@ -56,12 +56,17 @@ class Trainer:
 
     def __init__(self, model: nn.Module, optimizer: torch.optim.Optimizer, source, X_val: torch.Tensor,
                  y_val: torch.Tensor, max_epochs: int, patience: int,
-                 on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None):
+                 on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None,
+                 loss_scale: float = 1.0, scheduler=None):
         self.model, self.optimizer, self.source = model, optimizer, source
         self.X_val, self.y_val = X_val.to(torch.float32), y_val
         self.max_epochs, self.patience = int(max_epochs), int(patience)
-        self.on_epoch, self.progress = on_epoch, progress
-        self.loss_fn = nn.CrossEntropyLoss()
+        self.on_epoch, self.progress, self.scheduler = on_epoch, progress, scheduler
+        # loss_scale = 1 / C is MATLAB's crossentropy normalisation (mean over all N*C elements);
+        # it only changes the step sizes of optimisers that are not scale-invariant.
+        ce = nn.CrossEntropyLoss()
+        self.loss_fn = ce if loss_scale == 1.0 else (lambda logits, y: ce(logits, y) * loss_scale)
+        self.loss_scale = loss_scale
         self.epoch = 0
         self.best_val_loss = float("inf")
         self.best_epoch = 0
@@ -89,7 +94,7 @@ class Trainer:
                 loss = self.loss_fn(self.model(X), y)
                 loss.backward()
                 self.optimizer.step()
-            total += float(loss.detach()) * len(y)
+            total += float(loss.detach()) / self.loss_scale * len(y)
             count += len(y)
         return total / max(count, 1)
 
@@ -97,14 +102,17 @@ class Trainer:
     def validate(self) -> tuple[float, float]:
         self.model.eval()
         logits = self.model(self.X_val)
-        loss = float(self.loss_fn(logits, self.y_val))
+        loss = float(self.loss_fn(logits, self.y_val)) / self.loss_scale
         acc = float((logits.argmax(1) == self.y_val).double().mean())
         return loss, acc
 
     def fit(self) -> None:
         t0 = time.perf_counter()
         while self.epoch < self.max_epochs and not self.stopped_early:
+            lr = float(self.optimizer.param_groups[0]["lr"])
             train_loss = self.train_epoch()
+            if self.scheduler is not None:
+                self.scheduler.step()
             val_loss, val_acc = self.validate()
             self.epoch += 1
             if val_loss < self.best_val_loss:
@@ -114,7 +122,8 @@ class Trainer:
                 self.bad_epochs += 1
             self.stopped_early = self.bad_epochs >= self.patience
             record = {"epoch": self.epoch, "train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc,
-                      "lr": float(self.optimizer.param_groups[0]["lr"]), "time_s": time.perf_counter() - t0}
+                      "lr": lr if self.scheduler is not None else float(self.optimizer.param_groups[0]["lr"]),
+                      "time_s": time.perf_counter() - t0}
             self.history.append(record)
             if self.progress is not None:
                 self.progress.update(self.epoch, train_loss, val_loss, val_acc)

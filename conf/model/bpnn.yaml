@@ -4,3 +4,4 @@ name: bpnn
 hidden: [13, 13]
 activation: tanh
 input_map: true
+init: torch

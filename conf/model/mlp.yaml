@@ -4,3 +4,4 @@ hidden: [128, 128, 128]
 activation: gelu
 input_map: true
 dropout: 0.0
+init: torch

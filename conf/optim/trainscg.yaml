@@ -1,0 +1,3 @@
+# MATLAB trainscg (scaled conjugate gradient), patternnet's default trainer: full batch.
+name: trainscg
+full_batch: true

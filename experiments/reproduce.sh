@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Reproduce the study's Tables V and VI with three protocols (seed, adam, best) x SEEDS, the
+# seed-protocol variants at 0.1 deg, and regenerate experiments/*.md from the saved run outputs.
+#   make reproduce                      # everything (about 10 minutes on 2 cores)
+#   SEEDS=0 make reproduce              # one seed only
+# Runs land in $RUNS (default experiments/runs); a previous $RUNS is moved aside, never deleted.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+RUNS=${RUNS:-experiments/runs}
+SEEDS=${SEEDS:-0,1,2}
+LAUNCH=${LAUNCH:-hydra/launcher=joblib}
+EXPORTED=${EXPORTED:-../shared/reference/seed_bpnn_200hz_0p5deg.json}
+if [ -e "$RUNS" ]; then mv "$RUNS" "$RUNS.$(date +%Y%m%d-%H%M%S)"; fi
+mkdir -p "$RUNS"
+start=$(date +%s)
+train() { "$PY" -m ur10fd.train -m $LAUNCH "$@"; }
+
+# Table V: every protocol at every rate and fault size
+for p in seed adam best; do
+  train experiment=table_v_$p freq=50,200,800 fault_deg=0.1,0.5,1 seed=$SEEDS hydra.sweep.dir="$RUNS/table_v/$p"
+done
+# Why the scratch `seed` protocol lands below the published 0.1 deg numbers: MATLAB-side variants
+for v in seed_trainscg seed_trainscg_fail6 seed_traingdx_matlab; do
+  train experiment=$v freq=50,200,800 fault_deg=0.1 seed=$SEEDS hydra.sweep.dir="$RUNS/variants/$v"
+done
+# Table VI: the 200 Hz / 0.5 deg models of every protocol, and the study's exported network,
+# on the whole data set with A sin(2 pi f t) on the faulty joint
+ckpts=$(find "$RUNS/table_v" -path '*fault_deg=0.5,freq=200,*' -name best.pt | sort | sed "s/.*/'&'/" | paste -sd, -)
+"$PY" -m ur10fd.evaluate -m "checkpoint=$ckpts,'$EXPORTED'" disturbance.amplitude_deg=0,0.1,0.3 \
+  disturbance.freq_hz=1,3,10 hydra.sweep.dir="$RUNS/table_vi"
+"$PY" -m ur10fd.report "$RUNS" --out experiments
+echo "reproduce: $(( $(date +%s) - start )) s wall time"

@@ -1,0 +1,83 @@
+"""The report command on a tiny synthetic sweep directory."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ur10fd.report import main, write_report
+
+PAPER = Path(__file__).resolve().parent.parent.parent / "shared" / "reference" / "paper_tables.json"
+
+
+def scores(acc, ce=0.7):
+    return {"accuracy": acc, "precision": acc, "recall": acc, "auroc": 0.99, "cross_entropy": ce,
+            "cross_entropy_per_element": ce / 7, "n_samples": 100}
+
+
+def train_run(root, tag, fault, freq, seed, acc, wall=3.0):
+    d = root / "table_v" / tag / f"fault_deg={fault},freq={freq},seed={seed}"
+    d.mkdir(parents=True)
+    (d / "metrics.json").write_text(json.dumps({
+        "status": "completed", "test": scores(acc), "val": scores(acc), "epochs_run": 10, "wall_time_s": wall,
+        "n_train": 700, "n_val": 150, "n_test": 150,
+        "config": {"tag": tag, "freq": freq, "fault_deg": fault, "seed": seed,
+                   "disturbance": {"amplitude_deg": 0.0, "freq_hz": 1.0}}}))
+    return d
+
+
+def eval_run(root, name, ckpt, kind, A, f, acc, trained_on):
+    d = root / "table_vi" / name
+    d.mkdir(parents=True)
+    (d / "metrics.json").write_text(json.dumps({
+        "status": "completed", "checkpoint": str(ckpt), "checkpoint_kind": kind, "split": "all",
+        "scenario": {"freq": 200, "fault_deg": 0.5, "amplitude_deg": A, "disturbance_hz": f},
+        "metrics": scores(acc), "trained_on": trained_on}))
+
+
+@pytest.fixture
+def sweep(tmp_path):
+    root = tmp_path / "runs"
+    train_run(root, "seed", 0.5, 200, 0, 0.89)
+    train_run(root, "seed", 0.5, 200, 1, 0.91)
+    train_run(root, "adam", 0.5, 200, 0, 0.995)
+    train_run(root, "adam", 0.1, 50, 0, 0.97, wall=5.0)
+    train_run(root, "seed_trainscg", 0.1, 50, 0, 0.85)
+    failed = root / "table_v" / "seed" / "broken"
+    failed.mkdir(parents=True)
+    (failed / "error.json").write_text(json.dumps({"status": "failed", "error": "boom"}))
+    on = {"freq": 200, "fault_deg": 0.5, "disturbance": {"amplitude_deg": 0.0}, "seed": 0, "tag": "seed"}
+    ck = root / "table_v" / "seed" / "fault_deg=0.5,freq=200,seed=0" / "checkpoints" / "best.pt"
+    for f in (1, 3, 10):  # a baseline evaluated at several f is one scenario
+        eval_run(root, f"base{f}", ck, "checkpoint", 0.0, f, 0.90, on)
+    eval_run(root, "a03", ck, "checkpoint", 0.3, 3, 0.70, on)
+    eval_run(root, "x03", "exported.json", "exported", 0.3, 3, 0.7721, None)
+    return root
+
+
+def test_report_tables(sweep, tmp_path):
+    out = tmp_path / "exp"
+    written = write_report(sweep, out, PAPER)
+    assert {p.name for p in written} >= {"table_v.md", "table_vi.md", "tradeoff.md", "variants.md"}
+    v = (out / "table_v.md").read_text()
+    assert "| fault (deg) | rate (Hz) | paper | seed (n) | adam (n) |" in v
+    assert "| 0.5 | 200 | 97.48 | 90.00 ± 1.41 (2) | 99.50 (1) |" in v  # paper, mean ± sd over seeds
+    assert "| 0.1 | 50 | 58.02 | – | 97.00 (1) |" in v
+    assert "seed_trainscg" not in v
+    assert "| 0.1 | 50 | 58.02 | 85.00 (1) |" in (out / "variants.md").read_text()
+    vi = (out / "table_vi.md").read_text()
+    assert "| f (Hz) | A (deg) | paper | seed (n) | exported (n) |" in vi
+    assert "| – | 0 | 97.96 | 90.00 (1) | – |" in vi  # baseline counted once per checkpoint
+    assert "| 3 | 0.3 | 71.81 | 70.00 (1) | 77.21 (1) |" in vi
+    t = (out / "tradeoff.md").read_text()
+    assert "| adam | 50 | 1000 | 0.1 | 5.0 | 97.00 | 10 |" in t
+
+
+def test_report_cli_errors(tmp_path):
+    assert main([str(tmp_path / "none")]) == 2
+    (tmp_path / "empty").mkdir()
+    r = subprocess.run([sys.executable, "-m", "ur10fd.report", str(tmp_path / "empty")], capture_output=True, text=True,
+                       cwd=Path(__file__).resolve().parent.parent)
+    assert r.returncode == 2 and r.stderr.startswith("ur10fd.report: error: no completed metrics.json")

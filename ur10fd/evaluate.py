@@ -1,0 +1,40 @@
+"""``python -m ur10fd.evaluate checkpoint=PATH [scenario keys]``: score a saved model on any
+scenario without retraining, with the checkpoint's own scaler (Hydra; ``-m`` sweeps scenarios).
+
+PATH is a ur10fd checkpoint (``.../checkpoints/best.pt``) or the study's exported-network JSON.
+Scenario keys left unset take the checkpoint's training values.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from .config import EvalConfig, register_schema
+from .entry import preflight, run_job
+
+register_schema()
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+@hydra.main(config_path=CONF_DIR, config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    from . import tasks
+
+    def closing(result: dict, out_dir: Path) -> str:
+        m, s = result["metrics"], result["scenario"]
+        return (f"{s['freq']:g} Hz, {s['fault_deg']:g} deg, A {s['amplitude_deg']:g} deg, f {s['disturbance_hz']:g} Hz: "
+                f"accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on {m['n_samples']} samples "
+                f"-> {out_dir}")
+
+    result = run_job("ur10fd.evaluate", lambda out, ov: tasks.evaluate(cfg, out), closing)
+    return float("nan") if result is None else float(result["metrics"]["accuracy"])
+
+
+if __name__ == "__main__":
+    preflight("ur10fd.evaluate", sys.argv[1:], EvalConfig, CONF_DIR)
+    main()
