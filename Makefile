@@ -5,12 +5,12 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 PIP_FLAGS ?= --disable-pip-version-check -q
 
-.PHONY: install train test test-all clean
+.PHONY: install train test test-all reproduce bench clean
 
 $(STAMP): pyproject.toml requirements-cpu.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install $(PIP_FLAGS) --upgrade pip
-	$(PY) -m pip install $(PIP_FLAGS) -c requirements-cpu.txt -e '.[test]'
+	$(PY) -m pip install $(PIP_FLAGS) -c requirements-cpu.txt -e '.[test,cluster]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -23,6 +23,13 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q -m '' $(ARGS)
+
+# Tables V and VI with three protocols x 3 seeds, regenerated into experiments/ (about 10 min)
+reproduce: $(STAMP)
+	PY=$(PY) bash experiments/reproduce.sh
+
+bench: $(STAMP)
+	$(PY) -m ur10fd.bench $(ARGS)
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache build *.egg-info

@@ -21,7 +21,7 @@ for p in seed adam best; do
   train experiment=table_v_$p freq=50,200,800 fault_deg=0.1,0.5,1 seed=$SEEDS hydra.sweep.dir="$RUNS/table_v/$p"
 done
 # Why the scratch `seed` protocol lands below the published 0.1 deg numbers: MATLAB-side variants
-for v in seed_trainscg seed_trainscg_fail6 seed_traingdx_matlab; do
+for v in seed_trainscg seed_patternnet seed_traingdx_matlab; do
   train experiment=$v freq=50,200,800 fault_deg=0.1 seed=$SEEDS hydra.sweep.dir="$RUNS/variants/$v"
 done
 # Table VI: the 200 Hz / 0.5 deg models of every protocol, and the study's exported network,

@@ -71,6 +71,9 @@ def test_report_tables(sweep, tmp_path):
     assert "| f (Hz) | A (deg) | paper | seed (n) | exported (n) |" in vi
     assert "| – | 0 | 97.96 | 90.00 (1) | – |" in vi  # baseline counted once per checkpoint
     assert "| 3 | 0.3 | 71.81 | 70.00 (1) | 77.21 (1) |" in vi
+    c = (out / "closeness.md").read_text()
+    assert "| paper | 58.02 |" in c
+    assert c.index("| seed_trainscg | 85.00 | 26.98 | 1 |") < c.index("| adam | 97.00 | 38.98 | 1 |")  # ranked by gap
     t = (out / "tradeoff.md").read_text()
     assert "| adam | 50 | 1000 | 0.1 | 5.0 | 97.00 | 10 |" in t
 

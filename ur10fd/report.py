@@ -7,6 +7,7 @@ generated from saved run outputs (every ``metrics.json`` below RUNS_DIR), never 
   disturbance, per (A, f), beside the study's Table VI, with the study's exported network;
 - ``tradeoff.md``: sampling rate, samples, measured training wall time, accuracy;
 - ``variants.md``: seed-protocol variants (tags ``seed_*``) at every size, beside Table V;
+- ``closeness.md``: every protocol's 0.1 deg accuracy beside the published row, ranked by gap;
 - ``figures/``: the study's Fig. 4 (confusion matrix, ROC at 200 Hz / 0.5 deg) and Figs. 5-6
   (f = 3 Hz, A = 0.1 and 0.3), copied from the runs that made them.
 
@@ -194,6 +195,35 @@ def tradeoff(train: list[dict], tags: Optional[list[str]] = None) -> str:
     return "\n".join(out) + "\n"
 
 
+def closeness(train: list[dict], paper: dict, fault_deg: float = 0.1) -> str:
+    """Which protocol reproduces the published row at ``fault_deg``: per tag, the mean accuracy at
+    each rate beside the paper's and the mean absolute gap (points)."""
+    rows = [r for r in train if _close(r["config"]["fault_deg"], fault_deg)
+            and _f(r["config"]["disturbance"]["amplitude_deg"]) == 0.0]
+    paper_rows = {float(p["freq_hz"]): p["accuracy"] for p in _paper_rows(paper, "table_v_static_offset")
+                  if _close(p["fault_deg"], fault_deg)} if paper else {}
+    rates = sorted({float(r["config"]["freq"]) for r in rows})
+    by_tag: dict[str, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        by_tag[r["config"].get("tag") or "untagged"][float(r["config"]["freq"])].append(100 * r["test"]["accuracy"])
+    out = [f"# Which protocol reproduces the published {fault_deg:g} deg row\n",
+           "Test accuracy (%), mean over seeds, and the mean absolute gap to the study's Table V over the rates "
+           "(a negative trend gap means ours rises less with the rate). Sorted by gap.\n",
+           "| protocol | " + " | ".join(f"{fr:g} Hz" for fr in rates) + " | mean abs gap (points) | seeds |",
+           "| --- | " + " | ".join("---" for _ in rates) + " | --- | --- |",
+           "| paper | " + " | ".join(f"{paper_rows.get(fr, float('nan')):.2f}" for fr in rates) + " | 0 | |"]
+    scored = []
+    for tag, per_rate in by_tag.items():
+        means = {fr: statistics.fmean(v) for fr, v in per_rate.items()}
+        gaps = [abs(means[fr] - paper_rows[fr]) for fr in means if fr in paper_rows]
+        scored.append((statistics.fmean(gaps) if gaps else float("inf"), tag, means,
+                       min(len(v) for v in per_rate.values())))
+    for gap, tag, means, n in sorted(scored):
+        cells = " | ".join(f"{means[fr]:.2f}" if fr in means else "–" for fr in rates)
+        out.append(f"| {tag} | {cells} | {gap:.2f} | {n} |")
+    return "\n".join(out) + "\n"
+
+
 # --------------------------------------------------------------------------------------------
 def copy_figures(train: list[dict], evals: list[dict], out: Path, protocol: str = "seed") -> list[str]:
     """Fig. 4 from the first-seed ``protocol`` run at 200 Hz / 0.5 deg; Figs. 5-6 from its
@@ -239,6 +269,9 @@ def write_report(runs: Path, out: Path, paper_path: Optional[Path] = DEFAULT_PAP
     if variant_tags:
         (out / "variants.md").write_text(table_v(train, paper, variant_tags, "Seed-protocol variants"))
         written.append(out / "variants.md")
+    if train and paper:
+        (out / "closeness.md").write_text(closeness(train, paper))
+        written.append(out / "closeness.md")
     if evals:
         (out / "table_vi.md").write_text(table_vi(evals, paper))
         written.append(out / "table_vi.md")
