@@ -16,6 +16,8 @@ from omegaconf import DictConfig
 log = logging.getLogger("ur10fd.sweep")
 
 METRICS = ("accuracy", "precision", "recall", "auroc", "cross_entropy")
+#: what a completed job of each entry point leaves: train / evaluate, monitor, export
+RESULT_FILES = ("metrics.json", "summary.json", "export.json")
 
 
 def collect(sweep_dir: Path) -> list[dict]:
@@ -26,10 +28,13 @@ def collect(sweep_dir: Path) -> list[dict]:
     for job in sorted(p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")):
         overrides = [str(o) for o in OmegaConf.load(job / ".hydra" / "overrides.yaml")]
         row: dict[str, Any] = {"job": str(job.relative_to(sweep_dir)), "overrides": " ".join(overrides)}
-        if (job / "metrics.json").is_file():
-            m = json.loads((job / "metrics.json").read_text())
+        done = next((job / f for f in RESULT_FILES if (job / f).is_file()), None)
+        if done is not None:
+            m = json.loads(done.read_text())
             row.update(status="completed", epochs=m.get("epochs_run", ""), wall_time_s=round(m.get("wall_time_s", 0.0), 2))
             scores = m.get("test") or m.get("metrics") or {}
+            if "accuracy_decision" in m:  # a monitor run
+                scores = {"accuracy": m["accuracy_decision"]}
             row.update({k: scores.get(k) for k in METRICS})
             row["error"] = ""
         elif (job / "error.json").is_file():
@@ -52,9 +57,9 @@ def write_summary(sweep_dir: Path) -> list[dict]:
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["status"] == "completed":
-            pct = " | ".join(f"{100 * r[k]:.2f}" for k in METRICS[:4])
-            lines.append(f"| {r['overrides']} | completed | {pct} | {r['cross_entropy']:.4f} | {r['epochs']} | "
-                         f"{r['wall_time_s']} | |")
+            pct = " | ".join("" if r[k] is None else f"{100 * r[k]:.2f}" for k in METRICS[:4])
+            ce = "" if r["cross_entropy"] is None else f"{r['cross_entropy']:.4f}"
+            lines.append(f"| {r['overrides']} | completed | {pct} | {ce} | {r['epochs']} | {r['wall_time_s']} | |")
         else:
             lines.append(f"| {r['overrides']} | {r['status']} | | | | | | | | {r['error']} |")
     (sweep_dir / "summary.md").write_text("\n".join(lines) + "\n")

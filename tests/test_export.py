@@ -1,0 +1,115 @@
+"""Export for deployment (ur10fd.export): TorchScript and ONNX with the scaler folded in; their
+outputs equal the checkpoint's. Needs onnx and onnxruntime (test extras)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+import pytest
+import torch
+
+from ur10fd.checkpoint import load_diagnoser
+from ur10fd.data import seed_dataset
+from ur10fd.export import ONNX_NAME, TORCHSCRIPT_NAME, ExportConfig, export, run
+
+REPO = Path(__file__).resolve().parent.parent
+# torch 2.13 deprecates TorchScript (torch.jit.*); the issue asks for a TorchScript file all the same
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(tmp_path_factory):
+    """A 3-epoch, 50 Hz ur10fd checkpoint, shared with tests/test_monitor.py within a session."""
+    out = tmp_path_factory.getbasetemp() / "tiny_train"
+    ckpt = out / "checkpoints" / "best.pt"
+    if not ckpt.is_file():
+        from hydra import compose, initialize_config_dir
+
+        from ur10fd import tasks
+        from ur10fd.config import register_schema
+
+        register_schema()
+        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+            cfg = compose(config_name="train", overrides=["trainer.max_epochs=3", "trainer.figures=false",
+                                                          "trainer.tensorboard=false", "freq=50",
+                                                          "trainer.progress=none"])
+        tasks.train(cfg, out)
+    return ckpt
+
+
+def outputs(out_dir: Path, X: torch.Tensor):
+    ts = torch.jit.load(str(out_dir / TORCHSCRIPT_NAME))
+    with torch.no_grad():
+        l_ts, p_ts = ts(X)
+    sess = ort.InferenceSession(str(out_dir / ONNX_NAME), providers=["CPUExecutionProvider"])
+    l_ox, p_ox = sess.run(["logits", "posteriors"], {"features": X.numpy()})
+    return l_ts, p_ts, torch.from_numpy(l_ox), torch.from_numpy(p_ox)
+
+
+def wide_inputs(X: torch.Tensor) -> torch.Tensor:
+    """The data set plus samples far outside the training bounds (the clip must be exported)."""
+    span = X.max(0).values - X.min(0).values
+    g = torch.Generator().manual_seed(7)
+    return torch.cat((X, X[:100] + (torch.rand(100, X.shape[1], generator=g, dtype=torch.float64) - 0.5) * 6 * span))
+
+
+def test_export_study_network_equals_checkpoint(tmp_path, exported_path):
+    info = export(exported_path, tmp_path)
+    d = load_diagnoser(exported_path)
+    X, y = seed_dataset(200, 0.5)
+    X = wide_inputs(X)
+    ref_l = d.logits(X)
+    ref_p = torch.softmax(ref_l, -1)
+    l_ts, p_ts, l_ox, p_ox = outputs(tmp_path, X)
+    assert l_ts.dtype == torch.float64 and l_ox.dtype == torch.float64
+    assert torch.equal(l_ts, ref_l) and torch.equal(p_ts, ref_p)
+    assert torch.allclose(l_ox, ref_l, rtol=0, atol=1e-12) and torch.allclose(p_ox, ref_p, rtol=0, atol=1e-12)
+    assert (p_ox[:7000].argmax(1) == y).double().mean() >= 0.997
+    meta = json.loads((tmp_path / "export.json").read_text())
+    assert meta["class_names"][0] == "no_fault" and meta["input"]["name"] == "features"
+    assert meta["check"]["onnx_posteriors"] <= 1e-12 and info["check"] == meta["check"]
+
+
+def test_export_checkpoint_equals_checkpoint(tmp_path, tiny_checkpoint):
+    export(tiny_checkpoint, tmp_path)
+    d = load_diagnoser(tiny_checkpoint)
+    X = wide_inputs(seed_dataset(50, 0.5)[0])
+    ref_l = d.logits(X)
+    l_ts, p_ts, l_ox, p_ox = outputs(tmp_path, X)
+    assert l_ts.dtype == torch.float32 and l_ox.dtype == torch.float32
+    assert torch.equal(l_ts, ref_l)
+    assert torch.allclose(l_ox, ref_l, rtol=0, atol=1e-5)
+    assert torch.allclose(p_ox, torch.softmax(ref_l, -1), rtol=0, atol=1e-6)
+
+
+def test_onnx_batch_is_dynamic(tmp_path, exported_path):
+    export(exported_path, tmp_path, check=False)
+    sess = ort.InferenceSession(str(tmp_path / ONNX_NAME), providers=["CPUExecutionProvider"])
+    d = load_diagnoser(exported_path)
+    X = seed_dataset(50, 0.5)[0]
+    for n in (1, 3, 1750):
+        (p,) = sess.run(["posteriors"], {"features": X[:n].numpy()})
+        np.testing.assert_allclose(p, torch.softmax(d.logits(X[:n]), -1).numpy(), rtol=0, atol=1e-12)
+
+
+def test_export_config_errors(tmp_path):
+    from omegaconf import OmegaConf
+
+    with pytest.raises(ValueError, match="checkpoint is required"):
+        run(OmegaConf.structured(ExportConfig), tmp_path)
+    with pytest.raises(ValueError, match=r"checkpoint='/nope.pt' is not allowed: must be an existing"):
+        run(OmegaConf.structured(ExportConfig(checkpoint="/nope.pt")), tmp_path)
+
+
+def test_export_cli(tmp_path, exported_path):
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    r = subprocess.run([sys.executable, "-m", "ur10fd.export", f"checkpoint={exported_path}",
+                        f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "wrote diagnoser.torchscript.pt and diagnoser.onnx" in r.stdout
+    assert {TORCHSCRIPT_NAME, ONNX_NAME, "export.json"} <= {p.name for p in (tmp_path / "run").iterdir()}

@@ -1,0 +1,36 @@
+"""``python -m ur10fd.monitor checkpoint=PATH [log=FILE.csv] key=value ...``: online diagnosis (Hydra).
+
+Thin on purpose: compose the config, run :func:`ur10fd.online.run_monitor` in Hydra's run
+directory (``trace.csv``, ``scopes.png``, ``summary.json``), print one closing line with the
+accuracy, the detection delay, the false alarms and the measured latency.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from .entry import preflight, run_job
+from .monitor_config import MonitorConfig, register_schema
+
+register_schema()
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+@hydra.main(config_path=CONF_DIR, config_name="monitor", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    from . import online
+
+    result = run_job("ur10fd.monitor", lambda out, ov: online.run_monitor(cfg, out), online.closing_line)
+    if result is None or result.get("accuracy_decision") is None:
+        return float("nan")
+    return float(result["accuracy_decision"])
+
+
+if __name__ == "__main__":
+    preflight("ur10fd.monitor", sys.argv[1:], MonitorConfig, CONF_DIR)
+    main()

@@ -1,0 +1,122 @@
+"""The monitor's configuration (``python -m ur10fd.monitor``): a structured schema, so Hydra
+rejects a typo'd key or a wrong type before any work, and :func:`validate`, the range checks that
+stop a job with one line naming the key and what is allowed."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, List, Optional
+
+from omegaconf import DictConfig, OmegaConf
+
+from .config import DisturbanceConfig, TrajectoryConfig
+
+
+@dataclass
+class DecisionConfig:
+    smoothing: str = "kofn"  # kofn | ema | none
+    alpha: float = 0.2  # ema: weight of the newest posterior
+    n: int = 10  # kofn: window, samples
+    enter: float = 0.8  # the decision switches to a class whose score reaches this (> 0.5)
+    exit: float = 0.5  # a fault decision falls back to no fault when its score drops below this
+
+
+@dataclass
+class RecordingConfig:
+    """How to read a robot log (``log=FILE``): see :mod:`ur10fd.rtde_log`."""
+
+    delimiter: str = "auto"  # auto | comma (ur_rtde) | space (UR's RTDE client)
+    time_column: str = "timestamp"  # seconds
+    q_columns: str = "target_q"  # commanded joints: <prefix>_0 .. <prefix>_5, rad
+    pose_columns: str = "actual_TCP_pose"  # measured pose: <prefix>_0 .. (a tracker's column set works too)
+    pose_format: str = "rotvec"  # rotvec (x y z rx ry rz) | quat_wxyz | quat_xyzw (x y z + 4)
+    position_unit: str = "m"  # m | mm
+    # TCP offset set on the robot, pose vector [x, y, z m, rx, ry, rz rad] of the TCP in tool0;
+    # its inverse is applied so that the features are those of tool0, as in training
+    tcp_offset: List[float] = field(default_factory=lambda: [0.0] * 6)
+    # pose vector of the log's base frame in ur10fd's base frame (a tracker's frame, a mounting)
+    base_offset: List[float] = field(default_factory=lambda: [0.0] * 6)
+    labelled: bool = False  # the scenario keys joint / onset_s state the log's ground truth
+
+
+@dataclass
+class MonitorConfig:
+    checkpoint: Optional[str] = None  # required: a ur10fd checkpoint (.pt) or the study's exported network (.json)
+    # scenario (ignored with log=, except as ground truth when recording.labelled=true)
+    joint: Any = 3  # 1..6, 0 for no fault, or a list of joints
+    fault_deg: float = 0.5
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    onset_s: float = 0.0
+    freq: float = 200.0
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    urdf: Optional[str] = None
+    # a recorded log instead of the scenario
+    log: Optional[str] = None
+    recording: RecordingConfig = field(default_factory=RecordingConfig)
+    decision: DecisionConfig = field(default_factory=DecisionConfig)
+    realtime: bool = False  # pace the loop to the wall clock
+    live: bool = False  # a live matplotlib view (needs a display)
+    live_every: int = 20  # samples between redraws of the live view
+    scopes: bool = True  # write scopes.png
+    fast: bool = True  # per-sample NumPy stages (checked against the batched ones); false: batched stages on one sample
+    threads: int = 1  # torch intra-op threads; 0 leaves torch's default
+
+
+def register_schema() -> None:
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="monitor_schema", node=MonitorConfig)
+
+
+def _fail(key: str, value: Any, allowed: str) -> None:
+    raise ValueError(f"{key}={value!r} is not allowed: must be {allowed}")
+
+
+def _num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def validate(cfg: DictConfig | dict) -> None:
+    """Every range check on a composed monitor config; the first failure raises a one-line
+    ``ValueError`` naming the key."""
+    from .config import check_value
+    from .online import DecisionParams
+
+    c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
+    if not c.checkpoint:
+        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the exported network .json)")
+    if not Path(c.checkpoint).is_file():
+        _fail("checkpoint", c.checkpoint, "an existing .pt checkpoint or exported-network .json file")
+    for key in ("freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "trajectory.duration_s",
+                "trajectory.kind"):
+        check_value(key, OmegaConf.select(c, key))
+    joint = OmegaConf.to_container(c.joint) if OmegaConf.is_config(c.joint) else c.joint
+    items = joint if isinstance(joint, list) else [joint]
+    if not items or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= 6 for j in items) or (
+            0 in items and len(items) > 1):
+        _fail("joint", joint, "a joint 1..6, 0 for no fault, or a list of joints such as [2,5]")
+    if not _num(c.onset_s) or c.onset_s < 0:
+        _fail("onset_s", c.onset_s, "a time >= 0 s")
+    if len(c.trajectory.start_deg) != len(c.trajectory.end_deg):
+        raise ValueError("trajectory.start_deg and trajectory.end_deg must have the same length")
+    if c.log is not None and not Path(c.log).is_file():
+        _fail("log", c.log, "an existing log file (ur_rtde or RTDE client recording)")
+    r = c.recording
+    if r.delimiter not in ("auto", "comma", "space"):
+        _fail("recording.delimiter", r.delimiter, "one of auto, comma, space")
+    if r.pose_format not in ("rotvec", "quat_wxyz", "quat_xyzw"):
+        _fail("recording.pose_format", r.pose_format, "one of rotvec, quat_wxyz, quat_xyzw")
+    if r.position_unit not in ("m", "mm"):
+        _fail("recording.position_unit", r.position_unit, "one of m, mm")
+    for key in ("tcp_offset", "base_offset"):
+        v = list(r[key])
+        if len(v) != 6 or not all(_num(x) for x in v):
+            _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
+    d = c.decision
+    DecisionParams(d.smoothing, d.alpha, d.n, d.enter, d.exit)
+    if c.live_every < 1:
+        _fail("live_every", c.live_every, "an integer >= 1")
+    if c.threads < 0:
+        _fail("threads", c.threads, "an integer >= 0 (0: torch's default)")

@@ -1,0 +1,259 @@
+"""Robot logs: read the recordings of ``ur_rtde`` and of UR's RTDE client, and simulate them.
+
+Both write one header line of column names then one line per sample, vectors spread over
+``<name>_0 .. <name>_k`` columns: ``ur_rtde``'s ``RTDEReceiveInterface.startFileRecording`` with
+commas, UR's own RTDE client (``record.py``, ``csv_writer``) with spaces. The monitor takes
+
+- the time from ``timestamp`` (seconds, strictly increasing),
+- the commanded joints from ``target_q_0..5`` (rad),
+- the measured pose from ``actual_TCP_pose_0..5`` (x, y, z in m and a rotation vector in rad),
+  or from another column set (an external tracker) with its own format: ``rotvec``,
+  ``quat_wxyz`` or ``quat_xyzw``, position in m or mm.
+
+``actual_TCP_pose`` is the controller's own forward kinematics of ``actual_q``: it shows a fault
+that the joint encoders see; a fault the encoders cannot see (a calibration offset) needs an
+external measurement of the pose, which is what the tracker column set is for.
+
+The pose is brought to the frame the network was trained in (ur10fd's base -> tool0):
+``T = base_offset @ T_log @ inverse(tcp_offset)``, both pose vectors ``[x, y, z m, rx, ry, rz]``,
+identity by default.
+
+:func:`simulate_log` writes such a log from a scenario, through the package's own stages
+(trajectory -> fault injection -> ``robot.fk`` of the faulted joints), so tests need no robot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+import torch
+
+from .faults import FaultSpec, inject, joint_mask
+from .kinematics import Robot
+from .trajectory import Trajectory
+
+DELIMITERS = {"comma": ",", "space": " "}
+
+
+# --------------------------------------------------------------------------------------------
+# Rotation vectors (UR's pose convention), batched
+# --------------------------------------------------------------------------------------------
+def rotvec_to_matrix(r: torch.Tensor) -> torch.Tensor:
+    """(..., 3) rotation vectors (axis * angle, rad) -> (..., 3, 3) rotations (Rodrigues; a
+    second-order series below 1e-8 rad)."""
+    theta = torch.linalg.vector_norm(r, dim=-1, keepdim=True)[..., None]  # (..., 1, 1)
+    zero = torch.zeros_like(r[..., 0])
+    x, y, z = r.unbind(-1)
+    K = torch.stack((torch.stack((zero, -z, y), -1), torch.stack((z, zero, -x), -1),
+                     torch.stack((-y, x, zero), -1)), -2)
+    small = theta < 1e-8
+    safe = torch.where(small, torch.ones_like(theta), theta)
+    a = torch.where(small, 1 - theta**2 / 6, torch.sin(safe) / safe)
+    b = torch.where(small, 0.5 - theta**2 / 24, (1 - torch.cos(safe)) / safe**2)
+    eye = torch.eye(3, dtype=r.dtype).expand_as(K)
+    return eye + a * K + b * (K @ K)
+
+
+def matrix_to_rotvec(R: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) rotations -> (..., 3) rotation vectors, angle in [0, pi] (as UR reports)."""
+    from pytorch_kinematics.transforms import matrix_to_quaternion
+
+    q = matrix_to_quaternion(R)  # w-first
+    q = torch.where(q[..., :1] < 0, -q, q)
+    w, xyz = q[..., :1], q[..., 1:]
+    s = torch.linalg.vector_norm(xyz, dim=-1, keepdim=True)
+    angle = 2 * torch.atan2(s, w)
+    small = s < 1e-12
+    scale = torch.where(small, 2 / w, angle / torch.where(small, torch.ones_like(s), s))
+    return xyz * scale
+
+
+def pose_vector_to_matrix(v: torch.Tensor) -> torch.Tensor:
+    """(..., 6) ``[x, y, z, rx, ry, rz]`` -> (..., 4, 4) homogeneous."""
+    T = torch.zeros(*v.shape[:-1], 4, 4, dtype=v.dtype)
+    T[..., :3, :3] = rotvec_to_matrix(v[..., 3:])
+    T[..., :3, 3] = v[..., :3]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def _invert(T: torch.Tensor) -> torch.Tensor:
+    R, p = T[..., :3, :3], T[..., :3, 3:]
+    out = torch.zeros_like(T)
+    out[..., :3, :3] = R.transpose(-1, -2)
+    out[..., :3, 3:] = -R.transpose(-1, -2) @ p
+    out[..., 3, 3] = 1.0
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Reading
+# --------------------------------------------------------------------------------------------
+@dataclass
+class RobotLog:
+    """A recorded log. t_s (N,) seconds as recorded; q_cmd_rad (N, dof); pose (N, 4, 4) metres in
+    ur10fd's base -> tool0 frame (offsets applied); float64."""
+
+    path: str
+    t_s: torch.Tensor
+    q_cmd_rad: torch.Tensor
+    pose: torch.Tensor
+    columns: list
+    delimiter: str
+
+    @property
+    def sample_hz(self) -> float:
+        """Mean rate of the time stamps."""
+        n = self.t_s.shape[0]
+        return float((n - 1) / (self.t_s[-1] - self.t_s[0])) if n > 1 else float("nan")
+
+    def __len__(self) -> int:
+        return self.t_s.shape[0]
+
+
+def _get(fmt, key, default):
+    if fmt is None:
+        return default
+    if isinstance(fmt, dict):
+        return fmt.get(key, default)
+    return getattr(fmt, key, default)
+
+
+def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
+    """Read a ``ur_rtde`` (comma) or RTDE client (space) recording.
+
+    ``fmt``: a :class:`ur10fd.monitor_config.RecordingConfig` (or a dict / None for the defaults).
+    A bad log raises a one-line ``ValueError`` naming the file, the line and the column.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"log {str(path)!r} does not exist")
+    delim_name = _get(fmt, "delimiter", "auto")
+    time_col = _get(fmt, "time_column", "timestamp")
+    q_prefix = _get(fmt, "q_columns", "target_q")
+    pose_prefix = _get(fmt, "pose_columns", "actual_TCP_pose")
+    pose_format = _get(fmt, "pose_format", "rotvec")
+    unit = _get(fmt, "position_unit", "m")
+    tcp = list(_get(fmt, "tcp_offset", [0.0] * 6))
+    base = list(_get(fmt, "base_offset", [0.0] * 6))
+    n_pose = 6 if pose_format == "rotvec" else 7
+
+    with open(path, newline="") as fh:
+        lines = fh.read().splitlines()
+    first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    if first is None:
+        raise ValueError(f"{path}: empty log; expected a header line with {time_col!r}")
+    header_line = lines[first]
+    if delim_name == "auto":
+        delim = "," if "," in header_line else " "
+    else:
+        delim = DELIMITERS[delim_name]
+
+    def split(ln: str) -> list[str]:
+        return [c.strip() for c in ln.split(",")] if delim == "," else ln.split()
+
+    header = split(header_line)
+    wanted = [time_col] + [f"{q_prefix}_{j}" for j in range(dof)] + [f"{pose_prefix}_{j}" for j in range(n_pose)]
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        sep = "comma" if delim == "," else "space"
+        raise ValueError(f"{path}: line {first + 1} (header, {sep}-separated): missing column(s) "
+                         f"{', '.join(missing)}; found {len(header)} column(s): {', '.join(header[:8])}"
+                         f"{' ...' if len(header) > 8 else ''}")
+    idx = [header.index(c) for c in wanted]
+    rows: list[list[float]] = []
+    prev_t = -math.inf
+    for lineno, ln in enumerate(lines[first + 1:], start=first + 2):
+        if not ln.strip():
+            continue
+        cells = split(ln)
+        if len(cells) != len(header):
+            raise ValueError(f"{path}: line {lineno}: {len(cells)} value(s) but the header has {len(header)} columns")
+        vals = []
+        for c, i in zip(wanted, idx):
+            try:
+                v = float(cells[i])
+            except ValueError:
+                raise ValueError(f"{path}: line {lineno}, column {c!r}: {cells[i]!r} is not a number") from None
+            if not math.isfinite(v):
+                raise ValueError(f"{path}: line {lineno}, column {c!r}: {cells[i]!r} is not finite (NaN or inf)")
+            vals.append(v)
+        if vals[0] <= prev_t:
+            raise ValueError(f"{path}: line {lineno}, column {time_col!r}: time {vals[0]!r} s does not increase "
+                             f"(previous line: {prev_t!r} s)")
+        prev_t = vals[0]
+        rows.append(vals)
+    if len(rows) < 2:
+        raise ValueError(f"{path}: {len(rows)} data line(s); a log needs at least 2")
+    data = torch.tensor(rows, dtype=torch.float64)
+    t = data[:, 0]
+    q = data[:, 1:1 + dof]
+    pv = data[:, 1 + dof:]
+    pos = pv[:, :3] * (1e-3 if unit == "mm" else 1.0)
+    if pose_format == "rotvec":
+        R = rotvec_to_matrix(pv[:, 3:6])
+    else:
+        from pytorch_kinematics.transforms import quaternion_to_matrix
+
+        quat = pv[:, 3:7] if pose_format == "quat_wxyz" else pv[:, [6, 3, 4, 5]]
+        norm = torch.linalg.vector_norm(quat, dim=-1)
+        bad = torch.nonzero((norm - 1).abs() > 1e-3).flatten()
+        if bad.numel():
+            k = int(bad[0])
+            raise ValueError(f"{path}: line {first + 2 + k}, columns {pose_prefix}_3..6: quaternion norm "
+                             f"{float(norm[k]):.4g} is not 1")
+        R = quaternion_to_matrix(quat / norm[:, None])
+    T = torch.zeros(len(rows), 4, 4, dtype=torch.float64)
+    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
+    B = pose_vector_to_matrix(torch.tensor(base, dtype=torch.float64))
+    tool = pose_vector_to_matrix(torch.tensor(tcp, dtype=torch.float64))
+    T = B @ T @ _invert(tool)
+    return RobotLog(str(path), t, q, T, header, "comma" if delim == "," else "space")
+
+
+# --------------------------------------------------------------------------------------------
+# Simulating
+# --------------------------------------------------------------------------------------------
+def simulate_log(path: str | Path, trajectory: Trajectory, sample_hz: float, joints, spec: FaultSpec,
+                 robot: Robot, delimiter: str = "comma", t0_s: float = 0.0,
+                 tcp_offset: Sequence[float] = (0.0,) * 6, base_offset: Sequence[float] = (0.0,) * 6,
+                 extra_columns: bool = True) -> Path:
+    """Write the log a UR10 would record for a scenario: ``timestamp`` (``t0_s`` + the study's
+    sample times), ``target_q`` (commanded), ``actual_q`` (faulted), ``actual_TCP_pose`` (the
+    pose of the faulted joints by ``robot.fk``, as a pose vector, through the given TCP and base
+    offsets, so that :func:`read_log` with the same offsets gives back ``robot.fk``).
+
+    ``delimiter``: ``comma`` (ur_rtde) or ``space`` (UR's RTDE client). Numbers are written with
+    17 significant digits, so a round trip is exact to the last bit of the text.
+    """
+    if delimiter not in DELIMITERS:
+        raise ValueError(f"delimiter={delimiter!r} is not allowed: must be one of {', '.join(DELIMITERS)}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    t, q_cmd = trajectory.sample(sample_hz)
+    mask = joint_mask(joints, robot.dof)
+    q_act = inject(q_cmd, t, mask.expand_as(q_cmd), spec)
+    T = robot.fk(q_act)
+    B = pose_vector_to_matrix(torch.tensor(list(base_offset), dtype=torch.float64))
+    tool = pose_vector_to_matrix(torch.tensor(list(tcp_offset), dtype=torch.float64))
+    T_log = _invert(B) @ T @ tool
+    pose = torch.cat((T_log[:, :3, 3], matrix_to_rotvec(T_log[:, :3, :3])), -1)
+    dof = robot.dof
+    cols = (["timestamp"] + [f"target_q_{j}" for j in range(dof)] + [f"actual_q_{j}" for j in range(dof)]
+            + [f"actual_TCP_pose_{j}" for j in range(6)])
+    if extra_columns:  # what a typical recording also holds; the reader ignores them
+        cols += [f"target_qd_{j}" for j in range(dof)] + ["robot_mode"]
+    sep = DELIMITERS[delimiter]
+    fmtf = lambda v: format(float(v), ".17g")  # noqa: E731
+    with open(path, "w", newline="") as fh:
+        fh.write(sep.join(cols) + "\n")
+        qd = (q_cmd[-1] - q_cmd[0]) / trajectory.duration_s
+        for k in range(t.shape[0]):
+            vals = [t0_s + float(t[k])] + q_cmd[k].tolist() + q_act[k].tolist() + pose[k].tolist()
+            if extra_columns:
+                vals += qd.tolist() + [7]
+            fh.write(sep.join(fmtf(v) if not isinstance(v, int) else str(v) for v in vals) + "\n")
+    return path
