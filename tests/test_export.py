@@ -21,26 +21,6 @@ REPO = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
 
 
-@pytest.fixture(scope="session")
-def tiny_checkpoint(tmp_path_factory):
-    """A 3-epoch, 50 Hz ur10fd checkpoint, shared with tests/test_monitor.py within a session."""
-    out = tmp_path_factory.getbasetemp() / "tiny_train"
-    ckpt = out / "checkpoints" / "best.pt"
-    if not ckpt.is_file():
-        from hydra import compose, initialize_config_dir
-
-        from ur10fd import tasks
-        from ur10fd.config import register_schema
-
-        register_schema()
-        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-            cfg = compose(config_name="train", overrides=["trainer.max_epochs=3", "trainer.figures=false",
-                                                          "trainer.tensorboard=false", "freq=50",
-                                                          "trainer.progress=none"])
-        tasks.train(cfg, out)
-    return ckpt
-
-
 def outputs(out_dir: Path, X: torch.Tensor):
     ts = torch.jit.load(str(out_dir / TORCHSCRIPT_NAME))
     with torch.no_grad():

@@ -33,22 +33,6 @@ def compose(config_name: str, overrides: list):
 
 
 @pytest.fixture(scope="session")
-def tiny_checkpoint(tmp_path_factory):
-    """A 3-epoch, 50 Hz ur10fd checkpoint (float32 bpnn), shared by the test files of a session."""
-    out = tmp_path_factory.getbasetemp() / "tiny_train"
-    ckpt = out / "checkpoints" / "best.pt"
-    if not ckpt.is_file():
-        from ur10fd import tasks
-        from ur10fd.config import register_schema
-
-        register_schema()
-        cfg = compose("train", ["trainer.max_epochs=3", "trainer.figures=false", "trainer.tensorboard=false",
-                                "freq=50", "trainer.progress=none"])
-        tasks.train(cfg, out)
-    return ckpt
-
-
-@pytest.fixture(scope="session")
 def exported(exported_path):
     return load_diagnoser(exported_path)
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Sequence
 
+import numpy as np
 import torch
 
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "ur10.urdf"
@@ -169,6 +170,135 @@ def _read_urdf(urdf_path: Optional[str | Path]) -> tuple[Path, bytes]:
 
 
 # --------------------------------------------------------------------------------------------
+# The fast path's program: the chain T = C_0 Rz(q_1) C_1 ... Rz(q_n) C_n unrolled once into
+# column operations (built in float64 from the folded constants, executed per call).
+# --------------------------------------------------------------------------------------------
+#: Entries of a folded constant at most this large are rounding residue of an exact zero (e.g.
+#: cos(pi/2) = 6e-17); skipping them changes a pose by less than 1e-15.
+_FK_ZERO = 1e-15
+#: Up to this many poses per call, Python floats beat torch's per-operation overhead (the online
+#: monitor's one sample per call); above, the batched column program runs.
+_FK_SCALAR_MAX_N = 4
+#: Batches above this are run in slices of it, so the program's working set stays in cache.
+_FK_CHUNK_N = 32768
+
+
+class _FkProgram:
+    """``T = C_0 Rz(q_1) C_1 ... Rz(q_n) C_n`` as column updates on (4, N) tensors.
+
+    The running pose ``[R p]`` is held as three rotation columns and the position, each a (4, N)
+    tensor (batch last, so every update is one contiguous elementwise pass; the fourth row is the
+    pose's bottom row, 0 or 1, so the result is four column copies). A column is a tensor
+    times a scale fixed at build time, so a constant that only permutes, negates or rescales
+    columns (the UR10's ``Rx(+-pi/2)``) costs no operation, only bookkeeping here. Joint i then
+    costs ``a = c R0 + s R1`` and ``b = c R1 - s R0`` (two passes each) and one pass per
+    remaining nonzero term of ``C_i``: no 4x4 products, no stack. Every scale and weight is
+    computed in float64 from the chain's float64 constants.
+    """
+
+    def __init__(self, consts64: torch.Tensor):
+        C = consts64.to(torch.float64)
+        self.dof = C.shape[0] - 1
+        start = C[0, :3, :]
+        self.start64 = tuple(tuple(float(v) for v in start[:, j]) for j in range(4))  # 4 columns of 3
+        scales = [1.0, 1.0, 1.0]  # rotation column j is scales[j] * (its tensor)
+        self.joints = []
+        for i in range(1, self.dof + 1):
+            K = C[i].tolist()
+            # Sources after Rz(q_i): 0 = a (scale k0), 1 = b (scale k1), 2 = column 2 (scale k2).
+            k0, k1, _ = src_scale = tuple(scales)
+            cols, scales = [], []
+            for j in range(3):
+                terms = [(r, src_scale[r] * K[r][j]) for r in range(3) if abs(K[r][j]) > _FK_ZERO]
+                lead = terms[0][1]
+                cols.append((terms[0][0], tuple((r, w / lead) for r, w in terms[1:])))
+                scales.append(lead)
+            pos = tuple((r, src_scale[r] * K[r][3]) for r in range(3) if abs(K[r][3]) > _FK_ZERO)
+            used = {r for r, _ in pos} | {r for lead, rest in cols for r in (lead, *(t for t, _ in rest))}
+            # a = k0 (c T0 + (k1/k0) s T1);  b = k1 (c T1 - (k0/k1) s T0)
+            self.joints.append((k1 / k0, -k0 / k1, 0 in used, 1 in used, tuple(cols), pos))
+        self.scales = tuple(scales)
+        self._start: dict = {}
+
+    def _constants(self, dtype: torch.dtype) -> tuple[torch.Tensor, ...]:
+        """The base's columns as (4, 1) tensors: three rotation columns ending in 0, the position
+        ending in 1, so the final columns carry the pose's bottom row [0 0 0 1] with them."""
+        if dtype not in self._start:
+            self._start[dtype] = tuple(torch.tensor((*col, 1.0 if j == 3 else 0.0), dtype=dtype).view(4, 1)
+                                       for j, col in enumerate(self.start64))
+        return self._start[dtype]
+
+    def __call__(self, q_rad: torch.Tensor) -> torch.Tensor:
+        n = q_rad.shape[0]
+        if n <= _FK_SCALAR_MAX_N and not q_rad.requires_grad:
+            return self._scalar(q_rad)
+        T = torch.empty(n, 4, 4, dtype=q_rad.dtype)
+        for i in range(0, n, _FK_CHUNK_N):
+            self._batched(q_rad[i:i + _FK_CHUNK_N], T[i:i + _FK_CHUNK_N])
+        return T
+
+    def _batched(self, q_rad: torch.Tensor, out: torch.Tensor) -> None:
+        """q_rad (n, dof) -> poses written into ``out`` (n, 4, 4)."""
+        n = q_rad.shape[0]
+        t0, t1, t2, p = self._constants(q_rad.dtype)  # (4, 1): broadcast by the first joint
+        # (dof, n): joint i's angles contiguous (numpy's transposing copy is several times torch's)
+        qT = q_rad.T.contiguous() if q_rad.requires_grad else torch.from_numpy(np.ascontiguousarray(q_rad.numpy().T))
+        cos, sin = torch.cos(qT), torch.sin(qT)
+        p_owned = False
+        for i, (ka, kb, need_a, need_b, cols, pos) in enumerate(self.joints):
+            c, s = cos[i], sin[i]
+            src = (torch.mul(t0, c).addcmul_(t1, s, value=ka) if need_a else None,
+                   torch.mul(t1, c).addcmul_(t0, s, value=kb) if need_b else None,
+                   t2)
+            new = []
+            for lead, rest in cols:
+                col = src[lead]
+                if rest:
+                    col = torch.add(col, src[rest[0][0]], alpha=rest[0][1])
+                    for r, w in rest[1:]:
+                        col.add_(src[r], alpha=w)
+                new.append(col)
+            for r, w in pos:
+                if p_owned and p.shape[1] == n:
+                    p.add_(src[r], alpha=w)
+                else:
+                    p, p_owned = torch.add(p, src[r], alpha=w), True
+            t0, t1, t2 = new
+        cols_out = out.permute(2, 1, 0)  # (4 columns, 4 rows, n) view of out
+        for j, (t, k) in enumerate(zip((t0, t1, t2), self.scales)):
+            if k == 1.0:
+                cols_out[j].copy_(t)
+            elif t.requires_grad:  # out= does not record a graph
+                cols_out[j].copy_(t * k)
+            else:
+                torch.mul(t, k, out=cols_out[j])
+        cols_out[3].copy_(p)
+
+    def _scalar(self, q_rad: torch.Tensor) -> torch.Tensor:
+        """The same program on Python floats (float64), one pose at a time; q's dtype out."""
+        rows = []
+        k0, k1, k2 = self.scales
+        for q in q_rad.tolist():
+            t0, t1, t2, p = self.start64
+            for i, (ka, kb, need_a, need_b, cols, pos) in enumerate(self.joints):
+                c, s = math.cos(q[i]), math.sin(q[i])
+                src = (tuple(c * x + ka * (s * y) for x, y in zip(t0, t1)) if need_a else None,
+                       tuple(c * y + kb * (s * x) for x, y in zip(t0, t1)) if need_b else None,
+                       t2)
+                new = []
+                for lead, rest in cols:
+                    col = src[lead]
+                    for r, w in rest:
+                        col = tuple(x + w * y for x, y in zip(col, src[r]))
+                    new.append(col)
+                for r, w in pos:
+                    p = tuple(x + w * y for x, y in zip(p, src[r]))
+                t0, t1, t2 = new
+            rows.append([[k0 * t0[r], k1 * t1[r], k2 * t2[r], p[r]] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]])
+        return torch.tensor(rows, dtype=q_rad.dtype).view(-1, 4, 4)
+
+
+# --------------------------------------------------------------------------------------------
 # The robot
 # --------------------------------------------------------------------------------------------
 class Robot:
@@ -285,7 +415,8 @@ class Robot:
             raise ValueError(f"{name} must have shape (N, {self.dof}), got {tuple(q_rad.shape)}")
         if q_rad.dtype not in (torch.float32, torch.float64):
             raise ValueError(f"{name} must be float32 or float64, got {q_rad.dtype}")
-        if not torch.isfinite(q_rad).all():
+        # abs().amax() < inf is False for NaN and inf alike, and several times cheaper than isfinite().all()
+        if q_rad.numel() and not bool(q_rad.detach().abs().amax() < math.inf):
             raise ValueError(f"{name} contains NaN or infinite angles; all joint angles must be finite")
         return q_rad
 
@@ -297,24 +428,10 @@ class Robot:
     def fk(self, q_rad: torch.Tensor) -> torch.Tensor:
         """(N, dof) rad -> (N, 4, 4) base-to-tip poses, metres, q's dtype."""
         self.check_q(q_rad)
-        CR, Cp = self._constants(q_rad.dtype)
-        n = q_rad.shape[0]
-        c, s = torch.cos(q_rad), torch.sin(q_rad)
-        R = CR[0].expand(n, 3, 3)
-        p = Cp[0].expand(n, 3)
-        for i in range(self.dof):
-            # R <- R Rz(q_i): only columns 0 and 1 change.
-            ci, si = c[:, i, None], s[:, i, None]
-            r0, r1 = R[:, :, 0], R[:, :, 1]
-            R = torch.stack((r0 * ci + r1 * si, r1 * ci - r0 * si, R[:, :, 2]), dim=2)
-            # [R p] <- [R p] C_{i+1}
-            p = p + R @ Cp[i + 1]
-            R = R @ CR[i + 1]
-        T = torch.zeros(n, 4, 4, dtype=q_rad.dtype)
-        T[:, :3, :3] = R
-        T[:, :3, 3] = p
-        T[:, 3, 3] = 1.0
-        return T
+        program = self.__dict__.get("_fk_program")
+        if program is None:  # built once, on first use, from the float64 constants
+            program = self._fk_program = _FkProgram(self._consts64)
+        return program(q_rad)
 
     def fk_reference(self, q_rad: torch.Tensor) -> torch.Tensor:
         """pytorch-kinematics' own batched FK of the same chain (float64 offsets); (N, 4, 4)."""

@@ -330,7 +330,12 @@ class DecisionLogic:
 class ScenarioSource:
     """The study's simulated arm: at sample k, the commanded joints of the trajectory at t_k, the
     fault injected (``ur10fd.faults.inject``) and the measured pose by forward kinematics of the
-    faulted joints. Only t_k is used at step k. ``t_s`` is the study's clock (``sample_times``)."""
+    faulted joints. ``t_s`` is the study's clock (``sample_times``).
+
+    The joint signals are the plant's input, independent of the diagnosis, so they are generated
+    once by the batched trajectory and fault stages (as Simulink's source blocks generate theirs);
+    the kinematics runs per sample inside the loop, and the diagnosis at sample k sees nothing
+    after k."""
 
     def __init__(self, trajectory: Trajectory, sample_hz: float, joints, spec: FaultSpec, robot: Robot,
                  kinematics: Optional[SampleKinematics] = None):
@@ -338,14 +343,14 @@ class ScenarioSource:
             raise ValueError(f"trajectory has {trajectory.dof} joints but robot {robot.name!r} has {robot.dof}")
         self.trajectory, self.spec, self.robot = trajectory, spec, robot
         self.mask = joint_mask(joints, robot.dof)
-        self.t_s = sample_times(trajectory.duration_s, sample_hz).numpy()
+        t = sample_times(trajectory.duration_s, sample_hz)
+        self.t_s = t.numpy()
         self.n = self.t_s.shape[0]
         self.dof = robot.dof
         self.kin = kinematics or SampleKinematics(robot)
-        self._t = torch.zeros(1, dtype=torch.float64)
-        self._mask = self.mask[None]
-        self.q_cmd = np.empty(self.dof)
-        self.q_act = np.empty(self.dof)
+        q_cmd = trajectory.q_rad(t)
+        self._q_cmd = np.ascontiguousarray(q_cmd.numpy())
+        self._q_act = np.ascontiguousarray(inject(q_cmd, t, self.mask[None], spec).numpy())
         self.needs_nominal = False
 
     def truth(self) -> np.ndarray:
@@ -356,14 +361,9 @@ class ScenarioSource:
 
     def step(self, k: int):
         """Sample k: (t_s, commanded joints (dof,) rad, measured pose (4, 4), nominal pose or None)."""
-        t = self.t_s[k]
-        self._t[0] = t
-        q_cmd = self.trajectory.q_rad(self._t)
-        q_act = inject(q_cmd, self._t, self._mask, self.spec)
-        self.q_cmd[:] = q_cmd[0].numpy()
-        self.q_act[:] = q_act[0].numpy()
-        nominal = self.kin(self.q_cmd).copy() if self.needs_nominal else None
-        return t, self.q_cmd, self.kin(self.q_act), nominal
+        q_cmd = self._q_cmd[k]
+        nominal = self.kin(q_cmd).copy() if self.needs_nominal else None
+        return self.t_s[k], q_cmd, self.kin(self._q_act[k]), nominal
 
 
 class PoseLogSource:
