@@ -123,8 +123,17 @@ class EvalConfig:
     figures: bool = True
 
 
+def epochs_for_rate(base_epochs, base_hz, hz) -> int:
+    """``base_epochs * sqrt(base_hz / hz)``, rounded: fewer epochs where an epoch holds more samples
+    (a YAML resolver: ``${ur10fd_epochs_for_rate:1500,50,${freq}}``)."""
+    return max(1, int(round(float(base_epochs) * math.sqrt(float(base_hz) / float(hz)))))
+
+
 def register_schema() -> None:
     from hydra.core.config_store import ConfigStore
+
+    if not OmegaConf.has_resolver("ur10fd_epochs_for_rate"):
+        OmegaConf.register_new_resolver("ur10fd_epochs_for_rate", epochs_for_rate)
 
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)

@@ -111,7 +111,7 @@ def table_v(train: list[dict], paper: dict, tags: Optional[list[str]] = None, ti
         groups[(c.get("tag") or "untagged", float(c["fault_deg"]), float(c["freq"]))].append(r)
     tags = tags or _protocols(t for t, _, _ in groups)
     paper_rows = _paper_rows(paper, "table_v_static_offset") if paper else []
-    cells = sorted({(fd, fr) for _, fd, fr in groups}, key=lambda k: (-k[0], k[1]))
+    cells = sorted({(fd, fr) for t, fd, fr in groups if t in tags}, key=lambda k: (-k[0], k[1]))
     out = [f"# {title}: static offsets, test split\n",
            "Mean ± standard deviation over seeds (n = seeds per cell); percentages except cross-entropy. "
            "`paper` is the study's published value.\n"]

@@ -1,7 +1,8 @@
 # @package _global_
 # Protocol `adam`: the study's 6-13-13-7 tanh net trained with Adam long enough to converge:
-# 4 mini-batches per epoch at every rate (so every rate gets the same number of steps), cosine
-# learning-rate decay from 0.02 over 2000 epochs, best validation weights kept.
+# 20 mini-batches per epoch at every rate, cosine learning-rate decay from 0.02, and
+# 1500 * sqrt(50 / freq) epochs (1500 / 750 / 375 at 50 / 200 / 800 Hz: an 800 Hz epoch holds
+# 16 times the samples of a 50 Hz one); the best validation weights are kept.
 defaults:
   - override /model: bpnn
   - override /optim: adam
@@ -10,8 +11,8 @@ optim:
   lr: 0.02
   schedule: cosine
 data:
-  n_batches: 4
+  n_batches: 20
 trainer:
-  max_epochs: 2000
-  patience: 2000
+  max_epochs: ${ur10fd_epochs_for_rate:1500,50,${freq}}
+  patience: 100000
   progress: none
