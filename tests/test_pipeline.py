@@ -198,3 +198,22 @@ def test_on_the_fly_batches_fresh_seeded_and_consistent(robot):
     # a drawn sample equals the data-set pipeline at the same time and class
     X, y = src.draw(1)
     assert X.shape == (1, 6) and 0 <= int(y) <= 6
+
+
+def test_on_the_fly_draw_matches_the_float64_pipeline(robot):
+    """A drawn batch is the data-set pipeline at the drawn times and classes, to float32's precision."""
+    traj, spec = make_trajectory("linear"), FaultSpec(offset_deg=0.5, amplitude_deg=0.2, disturbance_hz=3.0)
+    scaler = MinMaxScaler().fit(scenario_dataset(traj, 50, spec).X)
+    src = OnTheFlyBatches(traj, spec, scaler, batch_size=64, seed=11)
+    g_state = src.state_dict()
+    U, y = src.draw(64)
+    src.load_state_dict(g_state)
+    y2 = torch.randint(0, 7, (64,), generator=src._g)
+    t = torch.rand(64, generator=src._g, dtype=torch.float64) * traj.duration_s
+    assert torch.equal(y, y2)
+    from ur10fd.data import faulted_features
+    from ur10fd.features import get_features
+
+    mask = torch.stack([joint_mask(int(c), 6) for c in y])
+    X64 = faulted_features(robot, get_features("pose_rpy"), traj.q_rad(t), t, mask, spec)
+    assert (U.double() - scaler(X64)).abs().max() < 1e-4

@@ -38,6 +38,8 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 import torch
 
+from .optim import build_optimizer
+
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO / "bench.json"
 
@@ -185,7 +187,7 @@ def bench_generation(batch_size: int, repeats: int) -> dict:
     robot, traj, spec, _, _, scaler = _scenario()
     source = OnTheFlyBatches(traj, spec, scaler, robot, batch_size=batch_size, batches_per_epoch=1, seed=1)
     model = _model()
-    opt = torch.optim.Adam(model.parameters(), lr=0.01)
+    opt = build_optimizer("adam", model.parameters(), lr=0.01)  # the trainer's own (fused) Adam
     loss_fn = torch.nn.CrossEntropyLoss()
     X, y = source.draw(batch_size)
 
@@ -224,7 +226,7 @@ def bench_trainer(epochs: int, repeats: int, batch_size: int = 256) -> dict:
     def fresh():
         model = _model()
         model.load_state_dict(copy.deepcopy(init))
-        return model, torch.optim.Adam(model.parameters(), lr=0.01), FixedBatches(X_tr, y_tr, 7, batch_size, seed=1)
+        return model, build_optimizer("adam", model.parameters(), lr=0.01), FixedBatches(X_tr, y_tr, 7, batch_size, seed=1)
 
     def with_trainer():
         model, opt, source = fresh()

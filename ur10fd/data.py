@@ -162,26 +162,33 @@ class FixedBatches(BatchSource):
 
 class OnTheFlyBatches(BatchSource):
     """Fresh faulted poses every batch: uniform class labels, uniform continuous sample times on
-    the trajectory, the same fault / kinematics / feature stages, then the fitted scaler."""
+    the trajectory, the same fault / kinematics / feature stages, then the fitted scaler.
+
+    The commanded and faulted joint angles are computed in float64; kinematics and features run
+    in ``dtype`` (float32 by default: its FK error, about 1e-3 mm, is a thousandth of what a
+    0.1 deg fault moves the tool, and it makes generation a quarter cheaper)."""
 
     def __init__(self, trajectory: Trajectory, spec: FaultSpec, scaler: MinMaxScaler, robot: Optional[Robot] = None,
-                 feature: str = "pose_rpy", batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0):
+                 feature: str = "pose_rpy", batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0,
+                 dtype: torch.dtype = torch.float32):
         self.robot = robot or default_robot()
         self.trajectory, self.spec, self.scaler = trajectory, spec, scaler
         self.features = get_features(feature)
         self.batch_size = int(_checks.positive("batch_size", batch_size))
         self.batches_per_epoch = int(_checks.positive("batches_per_epoch", batches_per_epoch))
         self.n_features, self.n_classes = self.features.dim, self.robot.dof + 1
+        self.dtype = dtype
         self._g = torch.Generator().manual_seed(int(seed))
 
     def draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
         """n fresh samples: (scaled features float32 (n, F), labels int64 (n,))."""
         y = torch.randint(0, self.n_classes, (n,), generator=self._g)
         t = torch.rand(n, generator=self._g, dtype=torch.float64) * self.trajectory.duration_s
-        mask = torch.zeros(n, self.robot.dof, dtype=torch.bool)
-        faulty = y > 0
-        mask[faulty, y[faulty] - 1] = True
-        X = faulted_features(self.robot, self.features, self.trajectory.q_rad(t), t, mask, self.spec)
+        mask = torch.nn.functional.one_hot(y, self.n_classes)[:, 1:].bool()  # class j -> joint j
+        q_cmd = self.trajectory.q_rad(t)
+        q_act = inject(q_cmd, t, mask, self.spec).to(self.dtype)
+        nominal = self.robot.fk(q_cmd.to(self.dtype)) if self.features.needs_nominal else None
+        X = self.features(self.robot.fk(q_act), nominal)
         return self.scaler(X).to(torch.float32), y
 
     def __iter__(self):

@@ -46,8 +46,11 @@ class FaultSpec:
 def offset_delta_deg(t_s: torch.Tensor, spec: FaultSpec) -> torch.Tensor:
     """``offset + A sin(2 pi f t)`` for t >= onset, else 0; degrees, t_s's shape, float64."""
     t = t_s.to(torch.float64)
-    delta = spec.offset_deg + spec.amplitude_deg * torch.sin(2 * math.pi * spec.disturbance_hz * t)
-    return torch.where(t >= spec.onset_s, delta, torch.zeros_like(delta))
+    if spec.amplitude_deg == 0.0:  # the common case, on the on-the-fly generator's hot path
+        delta = torch.full_like(t, spec.offset_deg)
+    else:
+        delta = spec.offset_deg + spec.amplitude_deg * torch.sin(2 * math.pi * spec.disturbance_hz * t)
+    return delta if spec.onset_s <= 0.0 else torch.where(t >= spec.onset_s, delta, torch.zeros_like(delta))
 
 
 JointsLike = Union[int, Sequence[int], torch.Tensor]

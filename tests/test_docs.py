@@ -1,0 +1,22 @@
+"""The README quotes generated files; keep the quotes true."""
+
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_readme_quotes_bench_md():
+    bench_md = (REPO / "bench.md").read_text().splitlines()
+    readme = (REPO / "README.md").read_text()
+    rows = [line for line in bench_md if line.startswith("| ")]
+    assert len(rows) >= 10
+    for line in rows:
+        assert line in readme, f"README.md does not quote bench.md's line: {line}"
+
+
+def test_readme_names_every_entry_point():
+    readme = (REPO / "README.md").read_text()
+    for cmd in ("python -m ur10fd.train", "python -m ur10fd.evaluate", "python -m ur10fd.monitor",
+                "python -m ur10fd.export", "python -m ur10fd.report", "python -m ur10fd.bench", "make reproduce",
+                "make test", "make train"):
+        assert cmd in readme, cmd
