@@ -103,6 +103,27 @@ def _paper_metric(row: Optional[dict], metric: str) -> Optional[float]:
 
 
 # --------------------------------------------------------------------------------------------
+def metric_sections(heads: tuple[str, str], cells: list[tuple], tags: list[str], groups: dict, label, paper_for,
+                    scores_key: str) -> list[str]:
+    """One Markdown table per metric: a row per cell (two key columns), the paper's value, then
+    mean ± sd (n) per protocol. ``groups[(tag, *cell)]`` holds the runs; their scores are under
+    ``scores_key`` (``test`` for training runs, ``metrics`` for evaluations)."""
+    out = []
+    for metric in METRICS:
+        out.append(f"\n## {HEAD[metric]}\n")
+        out.append(f"| {heads[0]} | {heads[1]} | paper | " + " | ".join(f"{t} (n)" for t in tags) + " |")
+        out.append("| --- | --- | --- | " + " | ".join("---" for _ in tags) + " |")
+        for cell in cells:
+            vals = []
+            for t in tags:
+                g = groups.get((t, *cell), [])
+                vals.append(f"{fmt(metric, [_f(r[scores_key].get(metric)) for r in g])} ({len(g)})" if g else "–")
+            k0, k1 = label(cell)
+            out.append(f"| {k0} | {k1} | {fmt_paper(metric, _paper_metric(paper_for(cell), metric))} | "
+                       + " | ".join(vals) + " |")
+    return out
+
+
 def table_v(train: list[dict], paper: dict, tags: Optional[list[str]] = None, title: str = "Table V") -> str:
     rows = [r for r in train if _f(r["config"]["disturbance"]["amplitude_deg"]) == 0.0]
     groups: dict[tuple, list[dict]] = defaultdict(list)
@@ -115,17 +136,11 @@ def table_v(train: list[dict], paper: dict, tags: Optional[list[str]] = None, ti
     out = [f"# {title}: static offsets, test split\n",
            "Mean ± standard deviation over seeds (n = seeds per cell); percentages except cross-entropy. "
            "`paper` is the study's published value.\n"]
-    for metric in METRICS:
-        out.append(f"\n## {HEAD[metric]}\n")
-        out.append("| fault (deg) | rate (Hz) | paper | " + " | ".join(f"{t} (n)" for t in tags) + " |")
-        out.append("| --- | --- | --- | " + " | ".join("---" for _ in tags) + " |")
-        for fd, fr in cells:
-            pr = next((p for p in paper_rows if _close(p["fault_deg"], fd) and _close(p["freq_hz"], fr)), None)
-            vals = []
-            for t in tags:
-                g = groups.get((t, fd, fr), [])
-                vals.append(f"{fmt(metric, [_f(r['test'].get(metric)) for r in g])} ({len(g)})" if g else "–")
-            out.append(f"| {fd:g} | {fr:g} | {fmt_paper(metric, _paper_metric(pr, metric))} | " + " | ".join(vals) + " |")
+    def paper_for(cell):
+        return next((p for p in paper_rows if _close(p["fault_deg"], cell[0]) and _close(p["freq_hz"], cell[1])), None)
+
+    out += metric_sections(("fault (deg)", "rate (Hz)"), cells, tags, groups, lambda c: (f"{c[0]:g}", f"{c[1]:g}"),
+                           paper_for, "test")
     return "\n".join(out) + "\n"
 
 
@@ -157,20 +172,16 @@ def table_vi(evals: list[dict], paper: dict, train_freq: float = 200.0, train_fa
            f"{train_fault:g} deg without disturbance, evaluated on the whole data set\n",
            "Mean ± standard deviation over seeds (n); percentages except cross-entropy. `exported` is the "
            "study's own network.\n"]
-    for metric in METRICS:
-        out.append(f"\n## {HEAD[metric]}\n")
-        out.append("| f (Hz) | A (deg) | paper | " + " | ".join(f"{t} (n)" for t in tags) + " |")
-        out.append("| --- | --- | --- | " + " | ".join("---" for _ in tags) + " |")
-        for A, f in cells:
-            pr = next((p for p in paper_rows if _close(p["amplitude_deg"], A)
-                       and (p["disturbance_freq_hz"] is None if f is None else p["disturbance_freq_hz"] is not None
-                            and _close(p["disturbance_freq_hz"], f))), None)
-            vals = []
-            for t in tags:
-                g = groups.get((t, A, f), [])
-                vals.append(f"{fmt(metric, [_f(e['metrics'].get(metric)) for e in g])} ({len(g)})" if g else "–")
-            fs = "–" if f is None else f"{f:g}"
-            out.append(f"| {fs} | {A:g} | {fmt_paper(metric, _paper_metric(pr, metric))} | " + " | ".join(vals) + " |")
+    def paper_for(cell):
+        A, f = cell
+        return next((p for p in paper_rows if _close(p["amplitude_deg"], A)
+                     and (p["disturbance_freq_hz"] is None if f is None else p["disturbance_freq_hz"] is not None
+                          and _close(p["disturbance_freq_hz"], f))), None)
+
+    out += metric_sections(("f (Hz)", "A (deg)"), [(f, A) for A, f in cells], tags,
+                           {(t, f, A): g for (t, A, f), g in groups.items()},
+                           lambda c: ("–" if c[0] is None else f"{c[0]:g}", f"{c[1]:g}"),
+                           lambda c: paper_for((c[1], c[0])), "metrics")
     return "\n".join(out) + "\n"
 
 
