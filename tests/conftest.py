@@ -38,7 +38,7 @@ def tiny_checkpoint(tmp_path_factory):
     if not ckpt.is_file():
         from hydra import compose, initialize_config_dir
 
-        from ur10fd import tasks
+        from ur10fd import jobs
         from ur10fd.config import register_schema
 
         register_schema()
@@ -46,5 +46,5 @@ def tiny_checkpoint(tmp_path_factory):
             cfg = compose(config_name="train", overrides=["trainer.max_epochs=3", "trainer.figures=false",
                                                           "trainer.tensorboard=false", "freq=50",
                                                           "trainer.progress=none"])
-        tasks.train(cfg, out)
+        jobs.train(cfg, out)
     return ckpt

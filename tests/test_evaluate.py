@@ -10,7 +10,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from ur10fd import tasks
+from ur10fd import jobs
 from ur10fd.config import register_schema
 from ur10fd.features import get_features
 
@@ -29,13 +29,13 @@ def tiny_ckpt(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("ev")
     ov = ["freq=50", "fault_deg=1.0", "trainer.max_epochs=40", "trainer.progress=none", "trainer.figures=false",
           "trainer.tensorboard=false", "optim.lr=0.03", "data.batch_size=128"]
-    result = tasks.train(compose_cfg("train", ov), tmp / "run", ov)
+    result = jobs.train(compose_cfg("train", ov), tmp / "run", ov)
     return tmp / "run" / "checkpoints" / "best.pt", result
 
 
 def test_exported_network_baseline_row(exported_path, tmp_path):
     cfg = compose_cfg("evaluate", [f"checkpoint={exported_path}"])
-    r = tasks.evaluate(cfg, tmp_path / "e")
+    r = jobs.evaluate(cfg, tmp_path / "e")
     assert r["checkpoint_kind"] == "exported" and r["metrics"]["n_samples"] == 7000
     assert r["scenario"]["freq"] == 200 and r["scenario"]["fault_deg"] == 0.5
     assert r["metrics"]["accuracy"] >= 0.997
@@ -46,17 +46,17 @@ def test_exported_network_baseline_row(exported_path, tmp_path):
 def test_exported_network_degrades_with_disturbance(exported_path, tmp_path):
     cfg = compose_cfg("evaluate", [f"checkpoint={exported_path}", "disturbance.amplitude_deg=0.3",
                                    "disturbance.freq_hz=3", "figures=false"])
-    r = tasks.evaluate(cfg, tmp_path / "e")
+    r = jobs.evaluate(cfg, tmp_path / "e")
     assert r["scenario"]["amplitude_deg"] == 0.3 and 0.5 < r["metrics"]["accuracy"] < 0.95
 
 
 def test_checkpoint_defaults_to_its_training_scenario(tiny_ckpt, tmp_path):
     ckpt, train_result = tiny_ckpt
-    r = tasks.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "split=test", "figures=false"]), tmp_path / "t")
+    r = jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "split=test", "figures=false"]), tmp_path / "t")
     assert r["scenario"]["freq"] == 50 and r["scenario"]["fault_deg"] == 1.0
     # the same test split and weights as the training run's final test
     assert r["metrics"]["accuracy"] == pytest.approx(train_result["test"]["accuracy"], abs=1e-12)
-    r2 = tasks.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "freq=200", "figures=false"]), tmp_path / "a")
+    r2 = jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "freq=200", "figures=false"]), tmp_path / "a")
     assert r2["metrics"]["n_samples"] == 7000 and r2["trained_on"]["freq"] == 50
 
 
@@ -64,7 +64,7 @@ def test_refuses_other_features(tiny_ckpt, tmp_path):
     assert get_features("pose_quat").dim == 7
     ckpt, _ = tiny_ckpt
     with pytest.raises(ValueError, match="features=pose_quat cannot be served: .* trained on features=pose_rpy"):
-        tasks.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "features=pose_quat"]), tmp_path / "x")
+        jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "features=pose_quat"]), tmp_path / "x")
 
 
 def test_refuses_other_robot(tiny_ckpt, tmp_path):
@@ -75,7 +75,7 @@ def test_refuses_other_robot(tiny_ckpt, tmp_path):
 <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
 </robot>""")
     with pytest.raises(ValueError, match="has 2 joints"):
-        tasks.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", f"urdf={urdf}",
+        jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", f"urdf={urdf}",
                                                 "trajectory.start_deg=[0,0]", "trajectory.end_deg=[10,10]"]),
                        tmp_path / "x")
 

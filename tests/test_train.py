@@ -11,7 +11,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from ur10fd import checkpoint, tasks
+from ur10fd import checkpoint, jobs
 from ur10fd.config import TrainConfig, register_schema, validate
 from ur10fd.entry import check_overrides
 from ur10fd.optim import TrainGDX
@@ -30,7 +30,7 @@ def make_cfg(overrides=()):
 
 def run(tmp_path, overrides, name="run"):
     cfg = make_cfg(overrides)
-    return tasks.train(cfg, tmp_path / name, overrides), tmp_path / name
+    return jobs.train(cfg, tmp_path / name, overrides), tmp_path / name
 
 
 # ---- config ----------------------------------------------------------------------------------
@@ -164,7 +164,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert half["epochs_run"] == 8
     resume = [f"resume={half_dir / 'checkpoints' / 'last.pt'}", "trainer.max_epochs=16"]
     cfg = make_cfg(resume)
-    resumed = tasks.train(cfg, tmp_path / "resumed", resume)
+    resumed = jobs.train(cfg, tmp_path / "resumed", resume)
     assert resumed["epochs_run"] == 16
     for k in ("accuracy", "cross_entropy", "auroc"):
         assert resumed["test"][k] == full["test"][k]
@@ -173,7 +173,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     for name, w in a["model"]["state"].items():
         assert torch.equal(w, b["model"]["state"][name]), name
     with pytest.raises(ValueError, match="freq cannot be changed when resuming"):
-        tasks.train(make_cfg(resume + ["freq=800"]), tmp_path / "bad", resume + ["freq=800"])
+        jobs.train(make_cfg(resume + ["freq=800"]), tmp_path / "bad", resume + ["freq=800"])
 
 
 # ---- traingdx --------------------------------------------------------------------------------

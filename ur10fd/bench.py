@@ -324,14 +324,14 @@ def _memory_child(out_dir: str, overrides: list[str], threads: int) -> None:
     at_import = _peak_rss_kb()
     from hydra import compose, initialize_config_dir
 
-    from . import tasks
+    from . import jobs
     from .config import register_schema
 
     register_schema()
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         cfg = compose(config_name="train", overrides=overrides + [f"trainer.threads={threads}"])
     t0 = time.perf_counter()
-    result = tasks.train(cfg, Path(out_dir))
+    result = jobs.train(cfg, Path(out_dir))
     print(json.dumps({"peak": _peak_rss_kb(), "at_import": at_import, "wall_s": time.perf_counter() - t0,
                       "epochs": result["epochs_run"], "n_train": result["n_train"]}))
 
@@ -347,7 +347,7 @@ def bench_memory(overrides: list[str], threads: int) -> dict:
         if r.returncode != 0:
             raise RuntimeError(f"memory child failed ({r.returncode}): {r.stderr.strip().splitlines()[-1:]}")
         child = json.loads(r.stdout.strip().splitlines()[-1])
-        base = subprocess.run([sys.executable, "-c", "import json, torch, ur10fd.tasks, ur10fd.bench as b; "
+        base = subprocess.run([sys.executable, "-c", "import json, torch, ur10fd.jobs, ur10fd.bench as b; "
                                "print(json.dumps(b._peak_rss_kb()))"],
                               capture_output=True, text=True, env=env, cwd=tmp)
         baseline = json.loads(base.stdout.strip().splitlines()[-1]) if base.returncode == 0 else None
@@ -361,8 +361,8 @@ def bench_memory(overrides: list[str], threads: int) -> dict:
            "training_increment_mb": None if baseline is None else peak - best(baseline),
            "epochs": child["epochs"], "n_train": child["n_train"], "wall_s": child["wall_s"],
            "note": "peak resident memory (VmHWM; ru_maxrss also recorded, it includes the parent's size on Linux) "
-                   "of a child process running ur10fd.tasks.train on the composed config; baseline = a child "
-                   "that only imports torch and ur10fd.tasks"}
+                   "of a child process running ur10fd.jobs.train on the composed config; baseline = a child "
+                   "that only imports torch and ur10fd.jobs"}
     _say(f"memory: 800 Hz job peak RSS {out['peak_rss_mb']:.0f} MB "
          f"(+{out['training_increment_mb'] or float('nan'):.0f} MB over imports)")
     return out

@@ -81,6 +81,7 @@ class TrainConfig:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     seed: int = 0
     features: str = "pose_rpy"
+    task: str = "fault_class"  # what the model is asked (registry ur10fd.tasks.TASKS)
     urdf: Optional[str] = None  # null: the repository's UR10
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     data: DataConfig = field(default_factory=DataConfig)
@@ -171,6 +172,7 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], Any]] = {
     "trajectory.duration_s": (_gt0, "a duration > 0 s"),
     "trajectory.kind": (_registry_check("ur10fd.trajectory", "TRAJECTORIES"), lambda: _allowed("ur10fd.trajectory", "TRAJECTORIES")),
     "features": (_registry_check("ur10fd.features", "FEATURES"), lambda: _allowed("ur10fd.features", "FEATURES")),
+    "task": (_registry_check("ur10fd.tasks", "TASKS"), lambda: _allowed("ur10fd.tasks", "TASKS")),
     "model.name": (_registry_check("ur10fd.models", "MODELS"), lambda: _allowed("ur10fd.models", "MODELS")),
     "model.activation": (lambda v: v in ("tanh", "sigmoid", "relu", "gelu", "silu"), "one of tanh, sigmoid, relu, gelu, silu"),
     "model.dropout": (lambda v: 0 <= v < 1, "a probability in [0, 1)"),

@@ -39,9 +39,10 @@ def class_names(dof: int) -> list[str]:
 
 @dataclass
 class DataSet:
-    """Raw (unscaled) features with labels. X: (M, F) float64 in feature units; y: (M,) int64;
-    t_s: (M,) sample time; q_cmd_rad: (M, dof) commanded joints (for residual features and
-    model-based baselines)."""
+    """Raw (unscaled) features with labels. X: (M, F) float64 in feature units; y: (M,) int64
+    scenario class (0 = no fault, j = joint j; what the split stratifies on); mask: (M, dof) bool
+    faulty joints (what a task turns into its targets); t_s: (M,) sample time; q_cmd_rad:
+    (M, dof) commanded joints (for residual features and model-based baselines)."""
 
     X: torch.Tensor
     y: torch.Tensor
@@ -49,12 +50,14 @@ class DataSet:
     q_cmd_rad: torch.Tensor
     feature_names: tuple[str, ...]
     class_names: list[str] = field(default_factory=list)
+    mask: Optional[torch.Tensor] = None
 
     def __len__(self) -> int:
         return self.X.shape[0]
 
     def subset(self, idx: torch.Tensor) -> "DataSet":
-        return DataSet(self.X[idx], self.y[idx], self.t_s[idx], self.q_cmd_rad[idx], self.feature_names, self.class_names)
+        return DataSet(self.X[idx], self.y[idx], self.t_s[idx], self.q_cmd_rad[idx], self.feature_names,
+                       self.class_names, None if self.mask is None else self.mask[idx])
 
 
 def faulted_features(robot: Robot, features: FeatureKind, q_cmd_rad: torch.Tensor, t_s: torch.Tensor,
@@ -85,7 +88,7 @@ def scenario_dataset(trajectory: Trajectory, sample_hz: float, spec: FaultSpec, 
     X = faulted_features(robot, feats, qc, tc, masks[:, None, :].expand(C, T, robot.dof), spec)
     y = torch.tensor(classes, dtype=torch.int64).repeat_interleave(T)
     return DataSet(X.reshape(C * T, -1), y, tc.reshape(-1).clone(), qc.reshape(C * T, -1).clone(), feats.names,
-                   class_names(robot.dof))
+                   class_names(robot.dof), masks.repeat_interleave(T, dim=0))
 
 
 def seed_dataset(sample_hz: float = 200, offset_deg: float = 0.5, amplitude_deg: float = 0.0,
@@ -170,18 +173,19 @@ class OnTheFlyBatches(BatchSource):
 
     def __init__(self, trajectory: Trajectory, spec: FaultSpec, scaler: MinMaxScaler, robot: Optional[Robot] = None,
                  feature: str = "pose_rpy", batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0,
-                 dtype: torch.dtype = torch.float32):
+                 dtype: torch.dtype = torch.float32, task=None):
         self.robot = robot or default_robot()
         self.trajectory, self.spec, self.scaler = trajectory, spec, scaler
         self.features = get_features(feature)
         self.batch_size = int(_checks.positive("batch_size", batch_size))
         self.batches_per_epoch = int(_checks.positive("batches_per_epoch", batches_per_epoch))
         self.n_features, self.n_classes = self.features.dim, self.robot.dof + 1
-        self.dtype = dtype
+        self.dtype, self.task = dtype, task
         self._g = torch.Generator().manual_seed(int(seed))
 
     def draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """n fresh samples: (scaled features float32 (n, F), labels int64 (n,))."""
+        """n fresh samples: (scaled features float32 (n, F), targets: the task's, or the class
+        labels int64 (n,) without one)."""
         y = torch.randint(0, self.n_classes, (n,), generator=self._g)
         t = torch.rand(n, generator=self._g, dtype=torch.float64) * self.trajectory.duration_s
         mask = torch.nn.functional.one_hot(y, self.n_classes)[:, 1:].bool()  # class j -> joint j
@@ -189,7 +193,7 @@ class OnTheFlyBatches(BatchSource):
         q_act = inject(q_cmd, t, mask, self.spec).to(self.dtype)
         nominal = self.robot.fk(q_cmd.to(self.dtype)) if self.features.needs_nominal else None
         X = self.features(self.robot.fk(q_act), nominal)
-        return self.scaler(X).to(torch.float32), y
+        return self.scaler(X).to(torch.float32), (y if self.task is None else self.task.targets(mask))
 
     def __iter__(self):
         for _ in range(self.batches_per_epoch):

@@ -23,7 +23,7 @@ CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 @hydra.main(config_path=CONF_DIR, config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from . import tasks
+    from . import jobs
 
     def closing(result: dict, out_dir: Path) -> str:
         m, s = result["metrics"], result["scenario"]
@@ -31,7 +31,7 @@ def main(cfg: DictConfig) -> float:
                 f"accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on {m['n_samples']} samples "
                 f"-> {out_dir}")
 
-    result = run_job("ur10fd.evaluate", lambda out, ov: tasks.evaluate(cfg, out), closing)
+    result = run_job("ur10fd.evaluate", lambda out, ov: jobs.evaluate(cfg, out), closing)
     return float("nan") if result is None else float(result["metrics"]["accuracy"])
 
 

@@ -688,7 +688,7 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     ``out_dir``. Returns the summary."""
     from .kinematics import load_robot
     from .monitor_config import validate
-    from .tasks import write_json
+    from .jobs import write_json
 
     validate(cfg)
     out_dir = Path(out_dir)

@@ -1,324 +1,78 @@
-"""Tasks: what an entry point runs, from a composed config to files in an output directory.
+"""Task stage: what the model is asked, from the faulty-joint masks to targets, loss and scores.
 
-:func:`train` builds every stage from the config (trajectory -> faults -> kinematics -> features
--> normalisation -> model), trains, evaluates validation and test once at the end with the best
-weights, and writes ``metrics.json``, ``checkpoints/{best,last}.pt``, TensorBoard events and PNG
-figures under ``out_dir``.
+A task kind is a registered :class:`Task`: the number of model outputs for a robot, the targets
+of a batch of faulty-joint masks (N, dof), the training loss, the per-epoch validation headline
+and the full scores of an evaluation set. ``fault_class`` is the study's task: one of 1 + dof
+classes (0 = no fault, j = joint j), softmax posteriors, cross-entropy. Several faulty joints at
+once (multi-label) and fault-size estimation are further kinds.
 """
 
 from __future__ import annotations
 
-import json
-import logging
-import math
-import time
-from pathlib import Path
-from typing import Optional, Sequence
-
 import torch
-from omegaconf import DictConfig, OmegaConf
+from torch import nn
 
-from . import __version__, checkpoint, plots
-from .config import TrainConfig, to_plain, validate
-from .data import FixedBatches, OnTheFlyBatches, scenario_dataset, stratified_split
-from .faults import FaultSpec
-from .features import get_features
-from .kinematics import load_robot
-from .metrics import classification_metrics, posteriors, roc_curves
-from .models import build_model
-from .normalisation import MinMaxScaler
-from .optim import build_optimizer, build_scheduler
-from .tblog import TensorBoardRun
-from .trainer import Progress, Trainer
-from .trajectory import make_trajectory
+from .faults import label_from_mask
+from .metrics import classification_metrics
+from .registry import Registry
 
-log = logging.getLogger("ur10fd.train")
-
-#: Keys a resumed run may change; everything else comes from the checkpoint.
-RESUME_MUTABLE = ("trainer.", "resume")
+TASKS: Registry = Registry("task")
 
 
-def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfig, Optional[dict]]:
-    """With ``resume=PATH``: the checkpoint's config plus the user's ``trainer.*`` overrides.
-    Any other override is refused (the data, model and optimiser are the checkpoint's)."""
-    if cfg.resume is None:
-        return cfg, None
-    ckpt = checkpoint.load(cfg.resume)
-    keep = []
-    for ov in overrides:
-        key = ov.split("=", 1)[0].lstrip("+~")
-        if key.startswith("hydra."):
-            continue
-        if not key.startswith(RESUME_MUTABLE):
-            raise ValueError(f"{key} cannot be changed when resuming: the run continues with its checkpoint's config "
-                             "(only trainer.* may change)")
-        keep.append(ov)
-    base = OmegaConf.merge(OmegaConf.structured(TrainConfig), ckpt["config"])
-    mutable = OmegaConf.from_dotlist([o.lstrip("+") for o in keep])
-    merged = OmegaConf.merge(base, mutable)
-    merged.resume = cfg.resume
-    return merged, ckpt
+class Task:
+    """Base class of a task kind (stateless; one instance per kind)."""
+
+    name: str = ""
+
+    def n_outputs(self, dof: int) -> int:
+        raise NotImplementedError
+
+    def output_names(self, dof: int) -> list[str]:
+        raise NotImplementedError
+
+    def targets(self, mask: torch.Tensor) -> torch.Tensor:
+        """(N, dof) bool faulty-joint masks -> (N, ...) targets."""
+        raise NotImplementedError
+
+    def loss(self, outputs: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def headline(self, outputs: torch.Tensor, targets: torch.Tensor) -> float:
+        """The one figure shown per validation epoch (progress bar, TensorBoard)."""
+        raise NotImplementedError
+
+    def scores(self, outputs: torch.Tensor, targets: torch.Tensor) -> dict:
+        """Every score of one evaluation set (metrics.json)."""
+        raise NotImplementedError
 
 
-def _hparams(cfg: DictConfig) -> dict:
-    return {"freq": cfg.freq, "fault_deg": cfg.fault_deg, "amplitude_deg": cfg.disturbance.amplitude_deg,
-            "disturbance_hz": cfg.disturbance.freq_hz, "seed": cfg.seed, "features": cfg.features,
-            "model": cfg.model.name, "hidden": str(list(cfg.model.hidden)), "activation": cfg.model.activation,
-            "optim": cfg.optim.name, "lr": cfg.optim.lr, "source": cfg.data.source, "trajectory": cfg.trajectory.kind}
+@TASKS.register("fault_class")
+class FaultClass(Task):
+    """Which joint is faulty: 1 + dof classes, at most one faulty joint per sample."""
+
+    name = "fault_class"
+
+    def __init__(self):
+        self._ce = nn.CrossEntropyLoss()
+
+    def n_outputs(self, dof: int) -> int:
+        return dof + 1
+
+    def output_names(self, dof: int) -> list[str]:
+        return ["no_fault"] + [f"joint{j}" for j in range(1, dof + 1)]
+
+    def targets(self, mask: torch.Tensor) -> torch.Tensor:
+        return label_from_mask(mask)
+
+    def loss(self, outputs: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        return self._ce(outputs, targets)
+
+    def headline(self, outputs: torch.Tensor, targets: torch.Tensor) -> float:
+        return float((outputs.argmax(-1) == targets).double().mean())
+
+    def scores(self, outputs: torch.Tensor, targets: torch.Tensor) -> dict:
+        return classification_metrics(outputs, targets)
 
 
-def build_scenario(cfg: DictConfig):
-    """(robot, trajectory, fault spec) of a config's scenario keys."""
-    robot = load_robot(cfg.urdf)
-    traj = make_trajectory(cfg.trajectory.kind, start_deg=list(cfg.trajectory.start_deg),
-                           end_deg=list(cfg.trajectory.end_deg), duration_s=cfg.trajectory.duration_s)
-    spec = FaultSpec("offset", cfg.fault_deg, cfg.disturbance.amplitude_deg, cfg.disturbance.freq_hz, 0.0)
-    return robot, traj, spec
-
-
-def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
-    """Run one training job; returns the content of ``metrics.json``."""
-    validate(cfg)
-    cfg, ckpt = resolve_resume(cfg, overrides)
-    validate(cfg)
-    t0 = time.perf_counter()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    torch.set_flush_denormal(True)
-    if cfg.trainer.threads > 0:
-        torch.set_num_threads(cfg.trainer.threads)
-    torch.manual_seed(cfg.seed)
-
-    robot, traj, spec = build_scenario(cfg)
-    feats = get_features(cfg.features)
-    ds = scenario_dataset(traj, cfg.freq, spec, robot, cfg.features)
-    tr, va, te = stratified_split(ds.y, cfg.data.train_fraction, cfg.data.val_fraction, seed=cfg.seed)
-    scaler = MinMaxScaler.from_state_dict(ckpt["scaler"]) if ckpt else MinMaxScaler(feature_names=feats.names).fit(ds.X[tr])
-    U = scaler(ds.X).to(torch.float32)
-    n_classes = robot.dof + 1
-    batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
-    if batch_size is not None and cfg.data.n_batches and cfg.data.source == "fixed":
-        batch_size = math.ceil(len(tr) / cfg.data.n_batches)
-    if cfg.data.source == "fixed":
-        source = FixedBatches(U[tr], ds.y[tr], n_classes, batch_size=batch_size, seed=cfg.seed + 1)
-    else:
-        source = OnTheFlyBatches(traj, spec, scaler, robot, cfg.features, batch_size or 1024,
-                                 cfg.data.batches_per_epoch, seed=cfg.seed + 1)
-
-    model_kwargs = {k: v for k, v in to_plain(cfg.model).items() if k != "name"}
-    if cfg.model.name == "bpnn":
-        model_kwargs.pop("dropout", None)
-    model = build_model(cfg.model.name, feats.dim, n_classes, **model_kwargs)
-    optim_kwargs = {k: v for k, v in to_plain(cfg.optim).items()
-                    if k not in ("name", "full_batch", "perf", "schedule", "min_lr_ratio")}
-    optimizer = build_optimizer(cfg.optim.name, model.parameters(), **optim_kwargs)
-    scheduler = build_scheduler(cfg.optim.schedule, optimizer, cfg.trainer.max_epochs, cfg.optim.min_lr_ratio)
-
-    tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
-    ckpt_dir = out_dir / "checkpoints"
-    plain_cfg = to_plain(cfg)
-
-    def make_ckpt(which: str) -> dict:
-        state = trainer.best_model_state if which == "best" else model.state_dict()
-        return {"format_version": checkpoint.FORMAT_VERSION, "ur10fd_version": __version__, "epoch": trainer.epoch,
-                "model": {"name": cfg.model.name, "kwargs": model_kwargs, "in_features": feats.dim,
-                          "n_classes": n_classes, "state": state},
-                "optimizer": optimizer.state_dict(), "trainer": trainer.state_dict(),
-                "scheduler": None if scheduler is None else scheduler.state_dict(),
-                "rng": checkpoint.rng_state(source.state_dict()), "config": plain_cfg,
-                "scaler": scaler.state_dict(), "feature_names": list(feats.names), "class_names": ds.class_names,
-                "robot": {"name": robot.name, "dof": robot.dof, "joint_names": robot.joint_names}}
-
-    every = cfg.trainer.checkpoint_every
-
-    def on_epoch(record: dict) -> None:
-        tb.epoch(record)
-        if record["epoch"] % every == 0:
-            checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
-
-    progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
-    trainer = Trainer(model, optimizer, source, U[va], ds.y[va], cfg.trainer.max_epochs, cfg.trainer.patience,
-                      on_epoch=on_epoch, progress=progress, scheduler=scheduler,
-                      loss_scale=1.0 / n_classes if cfg.optim.perf == "element" else 1.0)
-    if ckpt is not None:
-        model.load_state_dict(ckpt["model"]["state"])
-        optimizer.load_state_dict(ckpt["optimizer"])
-        if scheduler is not None:
-            scheduler.load_state_dict(ckpt["scheduler"])
-        trainer.load_state_dict(ckpt["trainer"])
-        trainer.stopped_early = trainer.bad_epochs >= trainer.patience
-        checkpoint.set_rng_state(ckpt["rng"])
-        source.load_state_dict(ckpt["rng"]["source"])
-        log.info("resumed from %s at epoch %d", cfg.resume, trainer.epoch)
-    try:
-        trainer.fit()
-    except BaseException:
-        # nothing already done is lost: the epochs so far stay resumable
-        checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
-        tb.close()
-        raise
-    checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
-    trainer.restore_best()
-    checkpoint.save_atomic(make_ckpt("best"), ckpt_dir / "best.pt")
-
-    model.eval()
-    with torch.no_grad():
-        logits_va, logits_te = model(U[va]), model(U[te])
-    m_val = classification_metrics(logits_va, ds.y[va])
-    m_test = classification_metrics(logits_te, ds.y[te])
-    names = ds.class_names
-    wall = time.perf_counter() - t0
-    result = {
-        "status": "completed",
-        "val": m_val,
-        "test": m_test,
-        "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
-        "epochs_run": trainer.epoch,
-        "best_epoch": trainer.best_epoch,
-        "stopped_early": trainer.stopped_early,
-        "wall_time_s": wall,
-        "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
-        "class_names": names,
-        "feature_names": list(feats.names),
-        "config": plain_cfg,
-        "output_dir": str(out_dir),
-        "ur10fd_version": __version__,
-    }
-
-    if cfg.trainer.figures or cfg.trainer.tensorboard:
-        fpr, tpr = roc_curves(logits_te, ds.y[te])
-        aucs = _per_class_auc(fpr, tpr)
-        figs = {"confusion_matrix": plots.confusion_figure(m_test["confusion_matrix"], names, "Test confusion matrix"),
-                "roc": plots.roc_figure(fpr, tpr, names, aucs, "Test one-vs-rest ROC"),
-                "curves": plots.curves_figure(trainer.history)}
-        for tag, fig in figs.items():
-            tb.figure(f"figures/{tag}", fig, trainer.epoch)
-            if cfg.trainer.figures:
-                plots.save(fig, out_dir / "figures" / f"{tag}.png")
-            else:
-                plots.plt.close(fig)
-    tb.pr_curves(posteriors(logits_te.double()), ds.y[te], names, trainer.epoch)
-    tb.hparams(_hparams(cfg), {f"hparam/test_{k}": float(m_test[k]) for k in
-                               ("accuracy", "precision", "recall", "auroc", "cross_entropy")}
-               | {"hparam/val_accuracy": float(m_val["accuracy"])})
-    tb.close()
-    result["wall_time_s"] = time.perf_counter() - t0
-    write_json(out_dir / "metrics.json", result)
-    return result
-
-
-def _per_class_auc(fpr, tpr) -> list[float]:
-    return [float(torch.trapezoid(t, f)) for f, t in zip(fpr, tpr)]
-
-
-def write_json(path: Path, obj: dict) -> None:
-    """Write JSON atomically (temp file + rename) so a reader never sees half a file."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, default=_json_default, allow_nan=True))
-    tmp.replace(path)
-
-
-def _json_default(o):
-    if isinstance(o, torch.Tensor):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    if isinstance(o, float) and math.isnan(o):
-        return None
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-# --------------------------------------------------------------------------------------------
-# Evaluation of a saved model on any scenario
-# --------------------------------------------------------------------------------------------
-SCENARIO_KEYS = ("freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "features", "urdf",
-                 "trajectory.kind", "trajectory.start_deg", "trajectory.end_deg", "trajectory.duration_s", "seed")
-
-
-def scenario_config(eval_cfg: DictConfig, train_config: Optional[dict]) -> DictConfig:
-    """The training config the evaluation scenario differs from (the checkpoint's, or the study's
-    defaults for its exported network), with every non-null evaluation key applied."""
-    base = OmegaConf.structured(TrainConfig)
-    if train_config is not None:
-        base = OmegaConf.merge(base, train_config)
-    for key in SCENARIO_KEYS:
-        v = OmegaConf.select(eval_cfg, key)
-        if v is not None:
-            OmegaConf.update(base, key, v, merge=False)
-    return base
-
-
-def check_servable(diag, scen: DictConfig, robot) -> None:
-    """Refuse a scenario the model cannot serve: other features, another robot."""
-    if scen.features != diag.feature:
-        raise ValueError(f"features={scen.features} cannot be served: {diag.source} was trained on features={diag.feature}")
-    trained_urdf = (diag.config or {}).get("urdf")
-    if robot.dof + 1 != len(diag.class_names) or robot.dof != diag.robot_dof:
-        raise ValueError(f"urdf={scen.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
-    if scen.urdf != trained_urdf:
-        trained = load_robot(trained_urdf)
-        if trained.joint_names != robot.joint_names or not torch.allclose(
-                trained.fk(torch.zeros(1, robot.dof, dtype=torch.float64)),
-                robot.fk(torch.zeros(1, robot.dof, dtype=torch.float64))):
-            raise ValueError(f"urdf={scen.urdf} is another robot than the one {diag.source} was trained on "
-                             f"({trained_urdf or 'urdf/ur10.urdf'})")
-
-
-def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
-    """Score a checkpoint (or the exported network) on a scenario; writes metrics.json and figures."""
-    from .checkpoint import load_diagnoser
-
-    validate_eval(cfg)
-    t0 = time.perf_counter()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    torch.set_flush_denormal(True)
-    diag = load_diagnoser(cfg.checkpoint, cfg.which)
-    scen = scenario_config(cfg, diag.config)
-    validate(scen)
-    robot, traj, spec = build_scenario(scen)
-    check_servable(diag, scen, robot)
-    ds = scenario_dataset(traj, scen.freq, spec, robot, scen.features)
-    if cfg.split == "test":
-        if diag.config is None:
-            raise ValueError("split=test needs a ur10fd checkpoint (the exported network has no recorded split); use split=all")
-        _, _, idx = stratified_split(ds.y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
-    else:
-        idx = torch.arange(len(ds))
-    logits = diag.logits(ds.X[idx])
-    m = classification_metrics(logits, ds.y[idx])
-    names = ds.class_names
-    result = {
-        "status": "completed",
-        "checkpoint": diag.source,
-        "checkpoint_kind": diag.kind,
-        "split": cfg.split,
-        "scenario": {"freq": scen.freq, "fault_deg": scen.fault_deg,
-                     "amplitude_deg": scen.disturbance.amplitude_deg, "disturbance_hz": scen.disturbance.freq_hz,
-                     "trajectory": to_plain(scen.trajectory), "features": scen.features, "urdf": scen.urdf},
-        "metrics": m,
-        "per_class_recall": dict(zip(names, m["per_class_recall"])),
-        "class_names": names,
-        "trained_on": None if diag.config is None else {k: diag.config.get(k) for k in
-                                                        ("freq", "fault_deg", "disturbance", "seed", "tag")},
-        "config": to_plain(cfg),
-        "output_dir": str(out_dir),
-        "ur10fd_version": __version__,
-    }
-    if cfg.figures:
-        fpr, tpr = roc_curves(logits, ds.y[idx])
-        plots.save(plots.confusion_figure(m["confusion_matrix"], names, "Confusion matrix"), out_dir / "figures" / "confusion_matrix.png")
-        plots.save(plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr)), out_dir / "figures" / "roc.png")
-    result["wall_time_s"] = time.perf_counter() - t0
-    write_json(out_dir / "metrics.json", result)
-    return result
-
-
-def validate_eval(cfg: DictConfig) -> None:
-    from .config import CHECKS, check_value
-
-    if OmegaConf.is_missing(cfg, "checkpoint") or not cfg.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the study's exported .json)")
-    for key in CHECKS:
-        v = OmegaConf.select(cfg, key, default=None)
-        check_value(key, v)
+def get_task(name: str) -> Task:
+    return TASKS.get(name)()

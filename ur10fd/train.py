@@ -1,6 +1,6 @@
 """``python -m ur10fd.train [-m] key=value ...``: train one model per job (Hydra).
 
-Thin on purpose: compose the config, run :func:`ur10fd.tasks.train` in Hydra's run directory,
+Thin on purpose: compose the config, run :func:`ur10fd.jobs.train` in Hydra's run directory,
 print one closing line. A bad value stops the job with one line; in a sweep, a failing job is
 recorded (``error.json``, the sweep summary) and the other jobs still run.
 """
@@ -23,7 +23,7 @@ CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 @hydra.main(config_path=CONF_DIR, config_name="train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from . import tasks
+    from . import jobs
 
     def closing(result: dict, out_dir: Path) -> str:
         t = result["test"]
@@ -31,7 +31,7 @@ def main(cfg: DictConfig) -> float:
                 f"cross-entropy {t['cross_entropy']:.4f} ({result['epochs_run']} epochs, best {result['best_epoch']}, "
                 f"{result['wall_time_s']:.1f} s) -> {out_dir}")
 
-    result = run_job("ur10fd.train", lambda out, ov: tasks.train(cfg, out, ov), closing)
+    result = run_job("ur10fd.train", lambda out, ov: jobs.train(cfg, out, ov), closing)
     # The sweep objective (an Optuna sweeper minimises or maximises it).
     return float("nan") if result is None else float(result["test"]["accuracy"])
 

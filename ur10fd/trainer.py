@@ -1,5 +1,6 @@
-"""The training loop: cross-entropy on batches from any :class:`~ur10fd.data.BatchSource`, validation
-every epoch, early stopping on the validation loss with best-weights restore, exact resume."""
+"""The training loop: the task's loss (cross-entropy for ``fault_class``) on batches from any
+:class:`~ur10fd.data.BatchSource`, validation every epoch, early stopping on the validation loss
+with best-weights restore, exact resume."""
 
 from __future__ import annotations
 
@@ -57,15 +58,19 @@ class Trainer:
     def __init__(self, model: nn.Module, optimizer: torch.optim.Optimizer, source, X_val: torch.Tensor,
                  y_val: torch.Tensor, max_epochs: int, patience: int,
                  on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None,
-                 loss_scale: float = 1.0, scheduler=None):
+                 loss_scale: float = 1.0, scheduler=None, task=None):
         self.model, self.optimizer, self.source = model, optimizer, source
         self.X_val, self.y_val = X_val.to(torch.float32), y_val
         self.max_epochs, self.patience = int(max_epochs), int(patience)
         self.on_epoch, self.progress, self.scheduler = on_epoch, progress, scheduler
         # loss_scale = 1 / C is MATLAB's crossentropy normalisation (mean over all N*C elements);
         # it only changes the step sizes of optimisers that are not scale-invariant.
-        ce = nn.CrossEntropyLoss()
-        self.loss_fn = ce if loss_scale == 1.0 else (lambda logits, y: ce(logits, y) * loss_scale)
+        if task is None:
+            from .tasks import get_task
+
+            task = get_task("fault_class")
+        self.task = task
+        self.loss_fn = task.loss if loss_scale == 1.0 else (lambda out, y: task.loss(out, y) * loss_scale)
         self.loss_scale = loss_scale
         self.epoch = 0
         self.best_val_loss = float("inf")
@@ -103,7 +108,7 @@ class Trainer:
         self.model.eval()
         logits = self.model(self.X_val)
         loss = float(self.loss_fn(logits, self.y_val)) / self.loss_scale
-        acc = float((logits.argmax(1) == self.y_val).double().mean())
+        acc = self.task.headline(logits, self.y_val)
         return loss, acc
 
     def fit(self) -> None:
