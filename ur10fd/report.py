@@ -219,7 +219,7 @@ def closeness(train: list[dict], paper: dict, fault_deg: float = 0.1) -> str:
         by_tag[r["config"].get("tag") or "untagged"][float(r["config"]["freq"])].append(100 * r["test"]["accuracy"])
     out = [f"# Which protocol reproduces the published {fault_deg:g} deg row\n",
            "Test accuracy (%), mean over seeds, and the mean absolute gap to the study's Table V over the rates "
-           "(a negative trend gap means ours rises less with the rate). Sorted by gap.\n",
+           "(points). Sorted by gap.\n",
            "| protocol | " + " | ".join(f"{fr:g} Hz" for fr in rates) + " | mean abs gap (points) | seeds |",
            "| --- | " + " | ".join("---" for _ in rates) + " | --- | --- |",
            "| paper | " + " | ".join(f"{paper_rows.get(fr, float('nan')):.2f}" for fr in rates) + " | 0 | |"]
