@@ -87,3 +87,17 @@ def test_cli_one_line_errors(tmp_path):
         r = subprocess.run([sys.executable, "-m", "ur10fd.evaluate", *args], cwd=tmp_path, capture_output=True,
                            text=True, env=env)
         assert r.returncode == 2 and msg in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_checkpoint_of_a_resumed_run_whose_origin_moved(tiny_ckpt, tmp_path):
+    ckpt, _ = tiny_ckpt
+    first = tmp_path / "first"
+    ov = ["freq=50", "fault_deg=1.0", "trainer.max_epochs=2", "trainer.progress=none", "trainer.figures=false",
+          "trainer.tensorboard=false"]
+    jobs.train(compose_cfg("train", ov), first, ov)
+    resume = [f"resume={first / 'checkpoints' / 'last.pt'}", "trainer.max_epochs=3"]
+    jobs.train(compose_cfg("train", resume), tmp_path / "second", resume)
+    (first / "checkpoints" / "last.pt").rename(tmp_path / "moved.pt")
+    r = jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={tmp_path / 'second' / 'checkpoints' / 'best.pt'}",
+                                               "figures=false"]), tmp_path / "e")
+    assert r["metrics"]["n_samples"] == 1750

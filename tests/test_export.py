@@ -93,3 +93,20 @@ def test_export_cli(tmp_path, exported_path):
     assert r.returncode == 0, r.stderr
     assert "wrote diagnoser.torchscript.pt and diagnoser.onnx" in r.stdout
     assert {TORCHSCRIPT_NAME, ONNX_NAME, "export.json"} <= {p.name for p in (tmp_path / "run").iterdir()}
+
+
+def test_export_of_a_confident_model_with_large_logits(tmp_path, tiny_checkpoint):
+    """Trained nets reach logits of tens: the float32 check is relative to their size."""
+    import torch
+
+    from ur10fd.export import export
+
+    ckpt = torch.load(tiny_checkpoint, weights_only=True)
+    for state in (ckpt["model"]["state"], ckpt["trainer"]["best_model_state"]):
+        last = sorted(k for k in state if k.endswith(".weight"))[-1]
+        state[last] = state[last] * 60.0
+    big = tmp_path / "big.pt"
+    torch.save(ckpt, big)
+    info = export(big, tmp_path / "out")
+    assert info["check"]["onnx_logits"] <= info["check"]["tolerance"]
+    assert info["check"]["tolerance"] > 1e-5  # scaled with the logits

@@ -110,14 +110,22 @@ def test_sample_kinematics_equals_robot_fk(robot):
 
 
 def test_no_look_ahead(exported_stream, robot):
-    """Sample k of a stream cut at k equals sample k of the whole stream."""
-    spec = FaultSpec(offset_deg=0.5, onset_s=1.0)
-    _, full = stream(exported_stream, robot, 2, spec, 50)
-    src = ScenarioSource(make_trajectory("linear"), 50, 2, spec, robot)
-    src.n = 60  # stop early: nothing after sample 59 is ever computed
-    cut = run_stream(src, exported_stream, DecisionLogic(7))
+    """Sample k's posterior and decision depend on nothing after k: replacing every measured pose
+    after sample 59 by another scenario's leaves samples 0..59 unchanged (and changes the rest)."""
+    from types import SimpleNamespace
+
+    def log_of(joint):
+        src = ScenarioSource(make_trajectory("linear"), 50, joint, FaultSpec(offset_deg=0.5, onset_s=1.0), robot)
+        poses = torch.from_numpy(np.stack([src.step(k)[2].copy() for k in range(src.n)]))
+        return SimpleNamespace(t_s=torch.from_numpy(src.t_s), q_cmd_rad=torch.from_numpy(src._q_cmd), pose=poses)
+
+    a, b = log_of(2), log_of(5)
+    mixed = SimpleNamespace(t_s=a.t_s, q_cmd_rad=a.q_cmd_rad, pose=torch.cat([a.pose[:60], b.pose[60:]]))
+    full = run_stream(PoseLogSource(a), exported_stream, DecisionLogic(7))
+    cut = run_stream(PoseLogSource(mixed), exported_stream, DecisionLogic(7))
     np.testing.assert_array_equal(cut.posteriors[:60], full.posteriors[:60])
     np.testing.assert_array_equal(cut.decision[:60], full.decision[:60])
+    assert not np.array_equal(cut.posteriors[60:], full.posteriors[60:])
 
 
 # ---- decision logic ----------------------------------------------------------------------------
@@ -378,3 +386,10 @@ def test_live_view_needs_a_display(tmp_path, exported_path):
     cfg = monitor_cfg([f"checkpoint={exported_path}", "live=true", "freq=50", "scopes=false"])
     with pytest.raises(ValueError, match="(?i)live=true needs an interactive matplotlib backend, got 'agg'"):
         run_monitor(cfg, tmp_path)
+
+
+def test_log_with_a_byte_order_mark(tmp_path, robot):
+    path = simulate_log(tmp_path / "bom.csv", make_trajectory("linear"), 50, 2, FaultSpec(offset_deg=0.5), robot)
+    plain = read_log(path)
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    assert torch.equal(read_log(path).pose, plain.pose)

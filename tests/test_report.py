@@ -78,6 +78,24 @@ def test_report_tables(sweep, tmp_path):
     assert "| adam | 50 | 1000 | 0.1 | 5.0 | 97.00 | 10 |" in t
 
 
+def test_report_copies_the_figures_from_any_working_directory(sweep, tmp_path, monkeypatch):
+    run_dir = sweep / "table_v" / "seed" / "fault_deg=0.5,freq=200,seed=0"
+    for d in (run_dir, sweep / "table_vi" / "a03"):
+        (d / "figures").mkdir(parents=True)
+        for name in ("confusion_matrix", "roc"):
+            (d / "figures" / f"{name}.png").write_bytes(f"{d.name} {name}".encode())
+    # the evaluation recorded its checkpoint relative to the repository, as reproduce.sh does
+    m = json.loads((sweep / "table_vi" / "a03" / "metrics.json").read_text())
+    m["checkpoint"] = "experiments/runs/table_v/seed/fault_deg=0.5,freq=200,seed=0/checkpoints/best.pt"
+    (sweep / "table_vi" / "a03" / "metrics.json").write_text(json.dumps(m))
+    monkeypatch.chdir(tmp_path)
+    write_report(sweep, tmp_path / "exp", PAPER)
+    figs = tmp_path / "exp" / "figures"
+    assert (figs / "fig4_200hz_0p5deg_roc.png").read_bytes() == b"fault_deg=0.5,freq=200,seed=0 roc"
+    assert (figs / "fig6_f3hz_a0p3_confusion_matrix.png").read_bytes() == b"a03 confusion_matrix"
+    assert not (figs / "fig5_f3hz_a0p1_roc.png").exists()  # no A = 0.1 evaluation in this sweep
+
+
 def test_report_cli_errors(tmp_path):
     assert main([str(tmp_path / "none")]) == 2
     (tmp_path / "empty").mkdir()

@@ -232,3 +232,75 @@ def test_sweep_lists_failed_job_and_finishes_others(tmp_path):
     md = (tmp_path / "sweep" / "summary.md").read_text()
     assert md.count("| completed |") == 1 and md.count("| failed |") == 1
     assert "does not exist" in md
+
+
+def test_resume_with_a_larger_budget_stretches_the_cosine(tmp_path):
+    common = TINY + ["trainer.patience=100", "trainer.figures=false", "trainer.tensorboard=false", "optim.schedule=cosine"]
+    _, d = run(tmp_path, common + ["trainer.max_epochs=4"], "a")
+    resume = [f"resume={d / 'checkpoints' / 'last.pt'}", "trainer.max_epochs=12"]
+    r = jobs.train(make_cfg(resume), tmp_path / "b", resume)
+    lrs = [h["lr"] for h in torch.load(tmp_path / "b" / "checkpoints" / "last.pt", weights_only=True)["trainer"]["history"]]
+    assert r["epochs_run"] == 12 and len(lrs) == 12
+    assert all(b <= a for a, b in zip(lrs[4:], lrs[5:])), lrs  # still decaying after the old budget: no restart
+
+
+def test_interrupt_inside_an_epoch_keeps_an_exact_resume_point(tmp_path, monkeypatch):
+    common = TINY + ["trainer.patience=100", "trainer.figures=false", "trainer.tensorboard=false",
+                     "trainer.checkpoint_every=2"]
+    full, _ = run(tmp_path, common + ["trainer.max_epochs=8"], "full")
+    from ur10fd.data import FixedBatches
+
+    calls = {"n": 0}
+    real_iter = FixedBatches.__iter__
+
+    def flaky(self):
+        for batch in real_iter(self):
+            calls["n"] += 1
+            if calls["n"] == 4 * 10 + 2:  # inside epoch 5 (1225 samples at 50 Hz, batch 128: 10 batches per epoch)
+                raise KeyboardInterrupt
+            yield batch
+
+    monkeypatch.setattr(FixedBatches, "__iter__", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path, common + ["trainer.max_epochs=8"], "crash")
+    monkeypatch.setattr(FixedBatches, "__iter__", real_iter)
+    last = torch.load(tmp_path / "crash" / "checkpoints" / "last.pt", weights_only=True)
+    assert last["epoch"] == 4  # the last periodic checkpoint, not the half-done epoch 5
+    resume = [f"resume={tmp_path / 'crash' / 'checkpoints' / 'last.pt'}", "trainer.max_epochs=8"]
+    resumed = jobs.train(make_cfg(resume), tmp_path / "resumed", resume)
+    assert resumed["test"]["cross_entropy"] == full["test"]["cross_entropy"]
+
+
+def test_best_checkpoint_is_not_a_resume_point_nor_last_weights(tiny_run, tmp_path):
+    _, out = tiny_run
+    best = out / "checkpoints" / "best.pt"
+    with pytest.raises(ValueError, match="resume from checkpoints/last.pt"):
+        jobs.train(make_cfg([f"resume={best}"]), tmp_path / "r", [f"resume={best}"])
+    with pytest.raises(ValueError, match="which=last needs a last.pt"):
+        checkpoint.load_diagnoser(best, which="last")
+    assert checkpoint.load_diagnoser(out / "checkpoints" / "last.pt", which="last").kind == "checkpoint"
+
+
+def test_rate_too_low_for_a_split_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="freq=1.0 gives 5 samples per class: the test split misses a class"):
+        run(tmp_path, ["experiment=quick", "freq=1"])
+
+
+@pytest.mark.parametrize("args, message", [
+    (["+fredq=1"], "+fredq is not allowed"),
+    (["-m", "hydra/launcher=nope"], "hydra/launcher=nope is not allowed: must be one of basic, joblib"),
+])
+def test_more_bad_overrides(args, message):
+    with pytest.raises(ValueError, match=message.replace("+", r"\+")):
+        check_overrides(args, TrainConfig, CONF)
+
+
+def test_rerun_into_a_sweep_dir_does_not_report_stale_results(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    base = [sys.executable, "-m", "ur10fd.train", "-m", "experiment=quick", "freq=50", "hydra.sweep.dir=sweep"]
+    assert subprocess.run(base, cwd=tmp_path, capture_output=True, env=env, timeout=300).returncode == 0
+    r = subprocess.run(base + [f"urdf={tmp_path / 'missing.urdf'}"], cwd=tmp_path, capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert r.returncode == 1
+    md = (tmp_path / "sweep" / "summary.md").read_text()
+    assert "| failed |" in md

@@ -96,8 +96,11 @@ def load(path: str | Path) -> dict:
 
 
 def rebuild_model(ckpt: dict, which: str = "best") -> tuple[torch.nn.Module, MinMaxScaler]:
-    """The checkpoint's model (``best`` weights, or ``last``) in eval mode, and its scaler."""
+    """The checkpoint's model (``best`` weights, or ``last``) in eval mode, and its scaler.
+    ``last`` needs a ``last.pt``: a ``best.pt`` holds the best weights only."""
     spec = ckpt["model"]
+    if which == "last" and ckpt.get("weights") == "best":
+        raise ValueError("which=last needs a last.pt checkpoint: this best.pt holds the best-validation weights only")
     model = build_model(spec["name"], spec["in_features"], spec["n_classes"], **spec["kwargs"])
     state = ckpt["trainer"]["best_model_state"] if which == "best" and ckpt["trainer"].get("best_model_state") else spec["state"]
     model.load_state_dict(state)

@@ -15,6 +15,9 @@ from hydra.types import RunMode
 
 log = logging.getLogger("ur10fd")
 
+#: what a job leaves: its result (train / evaluate, monitor, export) or its error
+RESULT_FILES = ("metrics.json", "summary.json", "export.json", "error.json")
+
 
 def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[dict, Path], str]) -> Optional[dict]:
     """Run ``work(out_dir, overrides)`` in Hydra's output directory.
@@ -27,6 +30,10 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
     out_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)
     multirun = hc.mode == RunMode.MULTIRUN
+    for name in RESULT_FILES:  # a reused job directory: keep an earlier result, but not as this job's
+        old = out_dir / name
+        if old.is_file():
+            old.replace(old.with_name(old.stem + ".prev.json"))
     try:
         result = work(out_dir, overrides)
     except Exception as exc:  # noqa: BLE001 - the job boundary: record it, keep the sweep alive
@@ -74,10 +81,20 @@ def check_overrides(args: list[str], schema, conf_dir: str | Path) -> None:
     except HydraException as exc:
         raise ValueError(str(exc).splitlines()[0]) from None
     base = OmegaConf.structured(schema)
+    launchers = sorted({f.stem for f in (conf_dir / "hydra" / "launcher").glob("*.yaml")}
+                       | {"basic", "joblib", "submitit_local", "submitit_slurm"})
     for ov in parsed:
         key = ov.key_or_group
-        if key.startswith("hydra") or ov.is_add() or ov.is_delete():
+        if key == "hydra/launcher":
+            for v in (list(ov.sweep_iterator()) if ov.is_sweep_override() else [ov.value()]):
+                if v not in launchers:
+                    raise ValueError(f"hydra/launcher={v} is not allowed: must be one of {', '.join(launchers)}")
             continue
+        if key.startswith("hydra") or ov.is_delete():
+            continue
+        if ov.is_add():
+            raise ValueError(f"+{key} is not allowed: the config has a fixed set of keys (write {key}=... for a "
+                             "key it has; `python -m ... --cfg job` lists them)")
         values = list(ov.sweep_iterator()) if ov.is_sweep_override() else [ov.value()]
         if key in groups:
             for v in values:

@@ -115,12 +115,13 @@ def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: 
 
 def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path) -> dict:
     """Largest differences of the exported files' outputs from the checkpoint's, on
-    :func:`check_set`; raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32)."""
+    :func:`check_set`; raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32), relative
+    to the size of the logits (a trained net's logits reach tens; float32 keeps ~7 digits)."""
     X = check_set(diagnoser)
     ref_logits = diagnoser.logits(X)
     ref_post = torch.softmax(ref_logits, -1)
     dtype = ref_logits.dtype
-    tol = 1e-12 if dtype == torch.float64 else 1e-5
+    tol = (1e-12 if dtype == torch.float64 else 1e-5) * max(1.0, float(ref_logits.abs().max()))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         ts = torch.jit.load(str(ts_path))
@@ -139,7 +140,8 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path) -> dict:
         out["onnx_posteriors"] = max_diff(torch.from_numpy(p_ox), ref_post)
     worst = max(v for k, v in out.items() if k.endswith(("_logits", "_posteriors")))
     if worst > tol:
-        raise RuntimeError(f"exported outputs differ from the checkpoint's by {worst:.3g} (> {tol}): {out}")
+        raise ValueError(f"exported outputs differ from the checkpoint's by {worst:.3g} (> {tol:.3g}); "
+                         f"the files are written but do not reproduce it: {out}")
     return out
 
 

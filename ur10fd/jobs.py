@@ -45,6 +45,9 @@ def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfi
     if cfg.resume is None:
         return cfg, None
     ckpt = checkpoint.load(cfg.resume)
+    if ckpt.get("weights") == "best":
+        raise ValueError(f"resume={cfg.resume!r} is a best.pt (best weights with the last optimiser state); "
+                         "resume from checkpoints/last.pt")
     keep = []
     for ov in overrides:
         key = ov.split("=", 1)[0].lstrip("+~")
@@ -95,12 +98,16 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     task = get_task(cfg.task)
     ds = scenario_dataset(traj, cfg.freq, spec, robot, cfg.features)
     tr, va, te = stratified_split(ds.y, cfg.data.train_fraction, cfg.data.val_fraction, seed=cfg.seed)
+    for part, idx in (("train", tr), ("validation", va), ("test", te)):
+        if len(torch.unique(ds.y[idx])) < len(torch.unique(ds.y)):
+            raise ValueError(f"freq={cfg.freq} gives {len(ds) // len(torch.unique(ds.y))} samples per class: the {part} "
+                             "split misses a class; raise freq or trajectory.duration_s")
     scaler = MinMaxScaler.from_state_dict(ckpt["scaler"]) if ckpt else MinMaxScaler(feature_names=feats.names).fit(ds.X[tr])
     U = scaler(ds.X).to(torch.float32)
     Y = task.targets(ds.mask)
     n_classes = task.n_outputs(robot.dof)
     batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
-    if batch_size is not None and cfg.data.n_batches and cfg.data.source == "fixed":
+    if cfg.data.n_batches and cfg.data.source == "fixed" and not cfg.optim.full_batch:
         batch_size = math.ceil(len(tr) / cfg.data.n_batches)
     if cfg.data.source == "fixed":
         source = FixedBatches(U[tr], Y[tr], n_classes, batch_size=batch_size, seed=cfg.seed + 1)
@@ -124,6 +131,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     def make_ckpt(which: str) -> dict:
         state = trainer.best_model_state if which == "best" else model.state_dict()
         return {"format_version": checkpoint.FORMAT_VERSION, "ur10fd_version": __version__, "epoch": trainer.epoch,
+                "weights": which,
                 "model": {"name": cfg.model.name, "kwargs": model_kwargs, "in_features": feats.dim,
                           "n_classes": n_classes, "state": state},
                 "optimizer": optimizer.state_dict(), "trainer": trainer.state_dict(),
@@ -149,6 +157,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
         optimizer.load_state_dict(ckpt["optimizer"])
         if scheduler is not None:
             scheduler.load_state_dict(ckpt["scheduler"])
+            scheduler.T_max = cfg.trainer.max_epochs  # a larger budget stretches the cosine, not restarts it
         trainer.load_state_dict(ckpt["trainer"])
         trainer.stopped_early = trainer.bad_epochs >= trainer.patience
         checkpoint.set_rng_state(ckpt["rng"])
@@ -157,8 +166,13 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     try:
         trainer.fit()
     except BaseException:
-        # nothing already done is lost: the epochs so far stay resumable
-        checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
+        # nothing already done is lost: between epochs the state is whole and is saved; inside an
+        # epoch it is not, so last.pt keeps the last periodic checkpoint (an exact resume point)
+        if not trainer.mid_epoch:
+            checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
+        else:
+            log.warning("interrupted inside epoch %d: %s keeps the last checkpoint written", trainer.epoch + 1,
+                        ckpt_dir / "last.pt")
         tb.close()
         raise
     checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
@@ -279,6 +293,7 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
     torch.set_flush_denormal(True)
     diag = load_diagnoser(cfg.checkpoint, cfg.which)
     scen = scenario_config(cfg, diag.config)
+    scen.resume = None  # the run it came from may have resumed from a file that has moved since
     validate(scen)
     robot, traj, spec = build_scenario(scen)
     check_servable(diag, scen, robot)

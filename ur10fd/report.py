@@ -255,9 +255,9 @@ def copy_figures(train: list[dict], evals: list[dict], out: Path, protocol: str 
                    key=lambda r: r["config"]["seed"])
     if cands:
         grab(Path(cands[0]["_dir"]), "fig4_200hz_0p5deg")
-        ckpt = str(Path(cands[0]["_dir"]) / "checkpoints" / "best.pt")
+        run = Path(cands[0]["_dir"]).parts[-2:]  # (sweep, job): the checkpoint path may be relative to anywhere
         for A, name in ((0.1, "fig5_f3hz_a0p1"), (0.3, "fig6_f3hz_a0p3")):
-            e = [e for e in evals if Path(e["checkpoint"]).resolve() == Path(ckpt).resolve()
+            e = [e for e in evals if Path(e["checkpoint"]).parts[-4:-2] == run
                  and _close(e["scenario"]["amplitude_deg"], A) and _close(e["scenario"]["disturbance_hz"], 3)]
             if e:
                 grab(Path(e[0]["_dir"]), name)

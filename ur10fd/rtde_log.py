@@ -141,7 +141,7 @@ def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
     base = list(_get(fmt, "base_offset", [0.0] * 6))
     n_pose = 6 if pose_format == "rotvec" else 7
 
-    with open(path, newline="") as fh:
+    with open(path, newline="", encoding="utf-8-sig") as fh:  # utf-8-sig: a spreadsheet's BOM is not part of the header
         lines = fh.read().splitlines()
     first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if first is None:

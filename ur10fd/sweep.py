@@ -17,7 +17,7 @@ log = logging.getLogger("ur10fd.sweep")
 
 METRICS = ("accuracy", "precision", "recall", "auroc", "cross_entropy")
 #: what a completed job of each entry point leaves: train / evaluate, monitor, export
-RESULT_FILES = ("metrics.json", "summary.json", "export.json")
+RESULT_FILES = ("metrics.json", "summary.json", "export.json")  # (entry.RESULT_FILES adds error.json)
 
 
 def collect(sweep_dir: Path) -> list[dict]:

@@ -79,6 +79,7 @@ class Trainer:
         self.best_model_state: Optional[dict] = None
         self.history: list[dict] = []
         self.stopped_early = False
+        self.mid_epoch = False  # True while an epoch's updates are under way (its state is not whole)
 
     # ----------------------------------------------------------------------------------------
     def train_epoch(self) -> float:
@@ -115,6 +116,7 @@ class Trainer:
         t0 = time.perf_counter()
         while self.epoch < self.max_epochs and not self.stopped_early:
             lr = float(self.optimizer.param_groups[0]["lr"])
+            self.mid_epoch = True
             train_loss = self.train_epoch()
             if self.scheduler is not None:
                 self.scheduler.step()
@@ -130,6 +132,7 @@ class Trainer:
                       "lr": lr if self.scheduler is not None else float(self.optimizer.param_groups[0]["lr"]),
                       "time_s": time.perf_counter() - t0}
             self.history.append(record)
+            self.mid_epoch = False
             if self.progress is not None:
                 self.progress.update(self.epoch, train_loss, val_loss, val_acc)
             if self.on_epoch is not None:
