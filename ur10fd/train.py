@@ -32,8 +32,9 @@ def main(cfg: DictConfig) -> float:
                 f"{result['wall_time_s']:.1f} s) -> {out_dir}")
 
     result = run_job("ur10fd.train", lambda out, ov: jobs.train(cfg, out, ov), closing)
-    # The sweep objective (an Optuna sweeper minimises or maximises it).
-    return float("nan") if result is None else float(result["test"]["accuracy"])
+    # The sweep objective (an Optuna sweeper maximises it): validation, never test, accuracy, so a
+    # hyper-parameter search selects on validation only.
+    return float("nan") if result is None else float(result["val"]["accuracy"])
 
 
 if __name__ == "__main__":
