@@ -23,7 +23,6 @@ from typing import Any, Optional
 import numpy as np
 import torch
 
-from . import __version__
 from .models import build_model
 from .normalisation import MinMaxScaler
 

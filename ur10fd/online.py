@@ -23,13 +23,12 @@ look-ahead, and adds the decision logic an operator can trust:
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Callable, Optional
 
 import numpy as np
 import torch
