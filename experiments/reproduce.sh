@@ -21,9 +21,12 @@ for p in seed adam best; do
   train experiment=table_v_$p freq=50,200,800 fault_deg=0.1,0.5,1 seed=$SEEDS hydra.sweep.dir="$RUNS/table_v/$p"
 done
 # Why the scratch `seed` protocol lands below the published 0.1 deg numbers: MATLAB-side variants
-for v in seed_trainscg seed_patternnet seed_traingdx_matlab; do
+# at 0.1 deg, and patternnet's defaults (the closest) at every fault size
+for v in seed_trainscg seed_traingdx_matlab; do
   train experiment=$v freq=50,200,800 fault_deg=0.1 seed=$SEEDS hydra.sweep.dir="$RUNS/variants/$v"
 done
+train experiment=seed_patternnet freq=50,200,800 fault_deg=0.1,0.5,1 seed=$SEEDS \
+  hydra.sweep.dir="$RUNS/variants/seed_patternnet"
 # Table VI: the 200 Hz / 0.5 deg models of every protocol, and the study's exported network,
 # on the whole data set with A sin(2 pi f t) on the faulty joint
 ckpts=$(find "$RUNS/table_v" -path '*fault_deg=0.5,freq=200,*' -name best.pt | sort | sed "s/.*/'&'/" | paste -sd, -)

@@ -73,6 +73,9 @@ def test_report_tables(sweep, tmp_path):
     assert "| 3 | 0.3 | 71.81 | 70.00 (1) | 77.21 (1) |" in vi
     c = (out / "closeness.md").read_text()
     assert "| paper | 58.02 |" in c
+    # per fault size: seed at 0.5 deg / 200 Hz is 90.00 against 97.48 -> 7.48; adam 99.50 -> 2.02 and 38.98
+    assert "| seed | – | 7.48 | – | 7.48 | 1 |" in c
+    assert "| adam | – | 2.02 | 38.98 | 20.50 | 2 |" in c
     assert c.index("| seed_trainscg | 85.00 | 26.98 | 1 |") < c.index("| adam | 97.00 | 38.98 | 1 |")  # ranked by gap
     t = (out / "tradeoff.md").read_text()
     assert "| adam | 50 | 1000 | 0.1 | 5.0 | 97.00 | 10 |" in t

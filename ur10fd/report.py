@@ -232,6 +232,34 @@ def closeness(train: list[dict], paper: dict, fault_deg: float = 0.1) -> str:
     for gap, tag, means, n in sorted(scored):
         cells = " | ".join(f"{means[fr]:.2f}" if fr in means else "–" for fr in rates)
         out.append(f"| {tag} | {cells} | {gap:.2f} | {n} |")
+    out += ["", gap_by_fault(train, paper)]
+    return "\n".join(out) + "\n"
+
+
+def gap_by_fault(train: list[dict], paper: dict) -> str:
+    """Per protocol and fault size, the mean absolute gap (points) of its mean test accuracy to the
+    study's Table V over the rates it ran; and over all its cells."""
+    paper_acc = {(float(p["fault_deg"]), float(p["freq_hz"])): p["accuracy"]
+                 for p in _paper_rows(paper, "table_v_static_offset")}
+    acc: dict[str, dict[tuple, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for r in train:
+        c = r["config"]
+        if _f(c["disturbance"]["amplitude_deg"]) == 0.0:
+            acc[c.get("tag") or "untagged"][(float(c["fault_deg"]), float(c["freq"]))].append(100 * r["test"]["accuracy"])
+    faults = sorted({fd for fd, _ in paper_acc}, reverse=True)
+    out = ["## Gap to the paper at every fault size\n",
+           "Mean absolute gap (points) between a protocol's mean test accuracy and the study's, over the rates "
+           "it ran at that size (– where it did not run); the last column over all its cells.\n",
+           "| protocol | " + " | ".join(f"{fd:g} deg" for fd in faults) + " | all cells | cells |",
+           "| --- | " + " | ".join("---" for _ in faults) + " | --- | --- |"]
+    rows = []
+    for tag, cells in acc.items():
+        gaps = {k: abs(statistics.fmean(v) - paper_acc[k]) for k, v in cells.items() if k in paper_acc}
+        per_fault = [[g for (fd, _), g in gaps.items() if _close(fd, f)] for f in faults]
+        rows.append((statistics.fmean(gaps.values()) if gaps else float("inf"), tag, per_fault, len(gaps)))
+    for allgap, tag, per_fault, n in sorted(rows):
+        cols = " | ".join(f"{statistics.fmean(g):.2f}" if g else "–" for g in per_fault)
+        out.append(f"| {tag} | {cols} | {allgap:.2f} | {n} |")
     return "\n".join(out) + "\n"
 
 
