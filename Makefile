@@ -24,7 +24,7 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(PY) -m pytest -q -m '' $(ARGS)
 
-# Tables V and VI with three protocols x 3 seeds, regenerated into experiments/ (about 10 min)
+# Tables V and VI with three protocols x 3 seeds, regenerated into experiments/ (about 13 min on 2 cores)
 reproduce: $(STAMP)
 	PY=$(PY) bash experiments/reproduce.sh
 

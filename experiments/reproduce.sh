@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the study's Tables V and VI with three protocols (seed, adam, best) x SEEDS, the
 # seed-protocol variants at 0.1 deg, and regenerate experiments/*.md from the saved run outputs.
-#   make reproduce                      # everything (about 10 minutes on 2 cores)
+#   make reproduce                      # everything (about 13 minutes on 2 cores)
 #   SEEDS=0 make reproduce              # one seed only
 # Runs land in $RUNS (default experiments/runs); a previous $RUNS is moved aside, never deleted.
 set -euo pipefail
