@@ -357,12 +357,7 @@ class Robot:
                 align_prev_T, running = A.T.contiguous(), torch.eye(4, dtype=torch.float64)
         consts.append(align_prev_T @ running)
         self._consts64 = torch.stack(consts)  # (dof + 1, 4, 4)
-        self._consts = {torch.float64: self._split(self._consts64)}
         self._pk_offsets_exact()
-
-    @staticmethod
-    def _split(C: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return C[:, :3, :3].contiguous(), C[:, :3, 3].contiguous()
 
     @staticmethod
     def _serial_tip(model) -> str:
@@ -420,10 +415,11 @@ class Robot:
             raise ValueError(f"{name} contains NaN or infinite angles; all joint angles must be finite")
         return q_rad
 
-    def _constants(self, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
-        if dtype not in self._consts:
-            self._consts[dtype] = self._split(self._consts64.to(dtype))
-        return self._consts[dtype]
+    @property
+    def folded_transforms(self) -> torch.Tensor:
+        """(dof + 1, 4, 4) float64 constants C_i of ``T = C_0 Rz(q_1) C_1 ... Rz(q_n) C_n``: the
+        chain's fixed transforms with every revolute axis turned into a local z (a copy)."""
+        return self._consts64.clone()
 
     def fk(self, q_rad: torch.Tensor) -> torch.Tensor:
         """(N, dof) rad -> (N, 4, 4) base-to-tip poses, metres, q's dtype."""

@@ -62,7 +62,7 @@ class SampleKinematics:
     def __init__(self, robot: Robot, check: bool = True):
         self.robot = robot
         self.dof = robot.dof
-        C = robot._consts64.numpy()  # (dof + 1, 4, 4)
+        C = robot.folded_transforms.numpy()  # (dof + 1, 4, 4)
         self._C = [np.ascontiguousarray(C[i]) for i in range(C.shape[0])]
         self._Z = np.eye(4)
         self._T = np.empty((4, 4))
