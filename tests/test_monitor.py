@@ -277,21 +277,14 @@ def test_bad_log_missing_column(good_log):
         read_log(good_log)
 
 
-def test_bad_log_nan(good_log):
-    _rewrite(good_log, 4, "actual_TCP_pose_2", "nan")
-    with pytest.raises(ValueError, match=r"good.csv: line 4, column 'actual_TCP_pose_2': 'nan' is not finite"):
-        read_log(good_log)
-
-
-def test_bad_log_not_a_number(good_log):
-    _rewrite(good_log, 3, "target_q_5", "0.1.2")
-    with pytest.raises(ValueError, match=r"line 3, column 'target_q_5': '0.1.2' is not a number"):
-        read_log(good_log)
-
-
-def test_bad_log_time_goes_back(good_log):
-    _rewrite(good_log, 6, "timestamp", "0.01")
-    with pytest.raises(ValueError, match=r"good.csv: line 6, column 'timestamp': time 0.01 s does not increase"):
+@pytest.mark.parametrize("line_no, column, value, message", [
+    (4, "actual_TCP_pose_2", "nan", r"good.csv: line 4, column 'actual_TCP_pose_2': 'nan' is not finite"),
+    (3, "target_q_5", "0.1.2", r"line 3, column 'target_q_5': '0.1.2' is not a number"),
+    (6, "timestamp", "0.01", r"good.csv: line 6, column 'timestamp': time 0.01 s does not increase"),
+])
+def test_bad_log_cell(good_log, line_no, column, value, message):
+    _rewrite(good_log, line_no, column, value)
+    with pytest.raises(ValueError, match=message):
         read_log(good_log)
 
 

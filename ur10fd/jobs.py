@@ -71,13 +71,18 @@ def _hparams(cfg: DictConfig) -> dict:
             "optim": cfg.optim.name, "lr": cfg.optim.lr, "source": cfg.data.source, "trajectory": cfg.trajectory.kind}
 
 
-def build_scenario(cfg: DictConfig):
-    """(robot, trajectory, fault spec) of a config's scenario keys."""
-    robot = load_robot(cfg.urdf)
+def scenario_motion_and_fault(cfg: DictConfig, onset_s: float = 0.0):
+    """(trajectory, fault spec) of a config's scenario keys (``trajectory.*``, ``fault_deg``,
+    ``disturbance.*``); shared by training, evaluation and the monitor."""
     traj = make_trajectory(cfg.trajectory.kind, start_deg=list(cfg.trajectory.start_deg),
                            end_deg=list(cfg.trajectory.end_deg), duration_s=cfg.trajectory.duration_s)
-    spec = FaultSpec("offset", cfg.fault_deg, cfg.disturbance.amplitude_deg, cfg.disturbance.freq_hz, 0.0)
-    return robot, traj, spec
+    spec = FaultSpec("offset", cfg.fault_deg, cfg.disturbance.amplitude_deg, cfg.disturbance.freq_hz, onset_s)
+    return traj, spec
+
+
+def build_scenario(cfg: DictConfig):
+    """(robot, trajectory, fault spec) of a config's scenario keys."""
+    return (load_robot(cfg.urdf), *scenario_motion_and_fault(cfg))
 
 
 def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:

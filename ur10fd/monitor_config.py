@@ -12,15 +12,7 @@ from typing import Any, List, Optional
 from omegaconf import DictConfig, OmegaConf
 
 from .config import DisturbanceConfig, TrajectoryConfig
-
-
-@dataclass
-class DecisionConfig:
-    smoothing: str = "kofn"  # kofn | ema | none
-    alpha: float = 0.2  # ema: weight of the newest posterior
-    n: int = 10  # kofn: window, samples
-    enter: float = 0.8  # the decision switches to a class whose score reaches this (> 0.5)
-    exit: float = 0.5  # a fault decision falls back to no fault when its score drops below this
+from .online import DecisionParams  # the decision node's schema is the decision logic's own parameters
 
 
 @dataclass
@@ -55,7 +47,7 @@ class MonitorConfig:
     # a recorded log instead of the scenario
     log: Optional[str] = None
     recording: RecordingConfig = field(default_factory=RecordingConfig)
-    decision: DecisionConfig = field(default_factory=DecisionConfig)
+    decision: DecisionParams = field(default_factory=DecisionParams)
     realtime: bool = False  # pace the loop to the wall clock
     live: bool = False  # a live matplotlib view (needs a display)
     live_every: int = 20  # samples between redraws of the live view
@@ -82,7 +74,6 @@ def validate(cfg: DictConfig | dict) -> None:
     """Every range check on a composed monitor config; the first failure raises a one-line
     ``ValueError`` naming the key."""
     from .config import check_value
-    from .online import DecisionParams
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     if not c.checkpoint:
@@ -114,8 +105,7 @@ def validate(cfg: DictConfig | dict) -> None:
         v = list(r[key])
         if len(v) != 6 or not all(_num(x) for x in v):
             _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
-    d = c.decision
-    DecisionParams(d.smoothing, d.alpha, d.n, d.enter, d.exit)
+    DecisionParams.from_config(c.decision)
     if c.live_every < 1:
         _fail("live_every", c.live_every, "an integer >= 1")
     if c.threads < 0:

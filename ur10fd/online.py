@@ -246,11 +246,16 @@ class DecisionParams:
     study's network gives a right but unconfident joint-3 posterior of 0.70-0.8 on part of its
     path (Fig. 8), which an EMA with ``enter=0.8`` does not pass for seconds on a slow motion."""
 
-    smoothing: str = "kofn"
-    alpha: float = 0.2
-    n: int = 10
-    enter: float = 0.8
-    exit: float = 0.5
+    smoothing: str = "kofn"  # kofn | ema | none
+    alpha: float = 0.2  # ema: weight of the newest posterior
+    n: int = 10  # kofn: window, samples
+    enter: float = 0.8  # the decision switches to a class whose score reaches this (> 0.5)
+    exit: float = 0.5  # a fault decision falls back to no fault when its score drops below this
+
+    @classmethod
+    def from_config(cls, decision) -> "DecisionParams":
+        """From the monitor config's ``decision`` node (typed by this class); checks every value."""
+        return cls(**{f: decision[f] for f in ("smoothing", "alpha", "n", "enter", "exit")})
 
     def __post_init__(self):
         if self.smoothing not in SMOOTHINGS:
@@ -326,6 +331,14 @@ class DecisionLogic:
 # --------------------------------------------------------------------------------------------
 # Sources: one sample at a time
 # --------------------------------------------------------------------------------------------
+def truth_labels(mask: torch.Tensor, t_s: np.ndarray, onset_s: float) -> np.ndarray:
+    """(N,) ground truth per sample of a fault on the ``mask`` joints from ``onset_s``: 0 before,
+    the faulty joint after, ``SEVERAL`` (-1) when several joints are faulty."""
+    faulty = mask.nonzero().flatten().tolist()
+    label = 0 if not faulty else (faulty[0] + 1 if len(faulty) == 1 else SEVERAL)
+    return np.where(t_s >= onset_s, label, 0).astype(np.int64)
+
+
 class ScenarioSource:
     """The study's simulated arm: at sample k, the commanded joints of the trajectory at t_k, the
     fault injected (``ur10fd.faults.inject``) and the measured pose by forward kinematics of the
@@ -354,9 +367,7 @@ class ScenarioSource:
 
     def truth(self) -> np.ndarray:
         """(N,) label per sample: 0 before the onset, the faulty joint after (-1 if several)."""
-        faulty = self.mask.nonzero().flatten().tolist()
-        label = 0 if not faulty else (faulty[0] + 1 if len(faulty) == 1 else SEVERAL)
-        return np.where(self.t_s >= self.spec.onset_s, label, 0).astype(np.int64)
+        return truth_labels(self.mask, self.t_s, self.spec.onset_s)
 
     def step(self, k: int):
         """Sample k: (t_s, commanded joints (dof,) rad, measured pose (4, 4), nominal pose or None)."""
@@ -384,10 +395,7 @@ class PoseLogSource:
     def truth(self) -> Optional[np.ndarray]:
         if self._truth_joints is None:
             return None
-        mask = joint_mask(self._truth_joints, self.dof)
-        faulty = mask.nonzero().flatten().tolist()
-        label = 0 if not faulty else (faulty[0] + 1 if len(faulty) == 1 else SEVERAL)
-        return np.where(self.t_s >= self._onset, label, 0).astype(np.int64)
+        return truth_labels(joint_mask(self._truth_joints, self.dof), self.t_s, self._onset)
 
     def step(self, k: int):
         q = self._q[k]
@@ -660,8 +668,6 @@ class LiveView:
 def build_source(cfg, diagnoser: Diagnoser, robot: Robot):
     """A :class:`ScenarioSource` from the scenario keys, or a :class:`PoseLogSource` if ``log`` is
     set. Returns (source, onset_s, sample_hz)."""
-    from .trajectory import make_trajectory
-
     if cfg.log:
         from .rtde_log import read_log
 
@@ -670,9 +676,9 @@ def build_source(cfg, diagnoser: Diagnoser, robot: Robot):
         src = PoseLogSource(rec, robot, truth, cfg.onset_s)
         hz = rec.sample_hz
         return src, (cfg.onset_s if cfg.recording.labelled else None), hz
-    traj = make_trajectory(cfg.trajectory.kind, start_deg=list(cfg.trajectory.start_deg),
-                           end_deg=list(cfg.trajectory.end_deg), duration_s=cfg.trajectory.duration_s)
-    spec = FaultSpec("offset", cfg.fault_deg, cfg.disturbance.amplitude_deg, cfg.disturbance.freq_hz, cfg.onset_s)
+    from .jobs import scenario_motion_and_fault
+
+    traj, spec = scenario_motion_and_fault(cfg, cfg.onset_s)
     return ScenarioSource(traj, cfg.freq, _joints(cfg.joint), spec, robot), cfg.onset_s, float(cfg.freq)
 
 
@@ -702,7 +708,7 @@ def run_monitor(cfg, out_dir: Path) -> dict:
                          f"for {diagnoser.robot_dof}")
     diag = SampleDiagnoser(diagnoser, fast=cfg.fast)
     source, onset, hz = build_source(cfg, diagnoser, robot)
-    params = DecisionParams(**{k: cfg.decision[k] for k in ("smoothing", "alpha", "n", "enter", "exit")})
+    params = DecisionParams.from_config(cfg.decision)
     logic = DecisionLogic(diag.n_classes, params)
     live = LiveView((source.dof, diag.n_features, diag.n_classes), cfg.live_every) if cfg.live else None
     # warm-up outside the measured loop: first calls page in code paths and buffers

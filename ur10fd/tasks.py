@@ -59,7 +59,9 @@ class FaultClass(Task):
         return dof + 1
 
     def output_names(self, dof: int) -> list[str]:
-        return ["no_fault"] + [f"joint{j}" for j in range(1, dof + 1)]
+        from .data import class_names
+
+        return class_names(dof)
 
     def targets(self, mask: torch.Tensor) -> torch.Tensor:
         return label_from_mask(mask)
