@@ -1,5 +1,5 @@
 # ur10fd online diagnosis: `python -m ur10fd.monitor checkpoint=PATH [log=FILE.csv] key=value ...`.
-# Keys are typed by ur10fd.monitor_config.MonitorConfig: an unknown key or a wrong type is refused
+# Keys are typed by ur10fd.config.monitor.MonitorConfig: an unknown key or a wrong type is refused
 # before any work. Outputs (trace.csv, scopes.png, summary.json) go to Hydra's run directory.
 defaults:
   - monitor_schema

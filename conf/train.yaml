@@ -1,5 +1,5 @@
 # ur10fd training: `python -m ur10fd.train [-m] key=value ...`. Keys are typed by
-# ur10fd.config.TrainConfig: an unknown key or a wrong type is refused before any work.
+# ur10fd.config.schema.TrainConfig: an unknown key or a wrong type is refused before any work.
 defaults:
   - train_schema
   - model: bpnn

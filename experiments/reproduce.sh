@@ -10,7 +10,7 @@ PY=${PY:-.venv/bin/python}
 RUNS=${RUNS:-experiments/runs}
 SEEDS=${SEEDS:-0,1,2}
 LAUNCH=${LAUNCH:-hydra/launcher=joblib}
-EXPORTED=${EXPORTED:-../shared/reference/seed_bpnn_200hz_0p5deg.json}
+EXPORTED=${EXPORTED:-study}  # the study's exported network, shipped in the package
 if [ -e "$RUNS" ]; then mv "$RUNS" "$RUNS.$(date +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$RUNS"
 start=$(date +%s)

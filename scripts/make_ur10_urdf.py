@@ -1,4 +1,4 @@
-"""Write urdf/ur10.urdf from the DH table in ur10fd.kinematics (its single source).
+"""Write urdf/ur10.urdf from the DH table in ur10fd.sim.kinematics (its single source).
 
     python scripts/make_ur10_urdf.py            # rewrite urdf/ur10.urdf
     python scripts/make_ur10_urdf.py --check    # exit 1 if the committed file is stale
@@ -8,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ur10fd.kinematics import DEFAULT_URDF, UR10_DH, dh_to_urdf
+from ur10fd.sim.kinematics import DEFAULT_URDF, UR10_DH, dh_to_urdf
 
 
 def main() -> int:

@@ -4,25 +4,26 @@ from pathlib import Path
 import pytest
 import torch
 
+from ur10fd.resources import conf_dir
+
 torch.set_flush_denormal(True)
 
 REPO = Path(__file__).resolve().parent.parent
-SHARED = REPO.parent / "shared"
-EXPORTED = SHARED / "reference" / "seed_bpnn_200hz_0p5deg.json"
 
 
 @pytest.fixture(scope="session")
 def robot():
-    from ur10fd.data import default_robot
+    from ur10fd.learn.data import default_robot
 
     return default_robot()
 
 
 @pytest.fixture(scope="session")
 def exported_path():
-    if not EXPORTED.is_file():
-        pytest.fail(f"reference network missing at {EXPORTED}: ../shared must sit beside the repository")
-    return EXPORTED
+    """The study's exported network, as shipped inside the package (``checkpoint=study``)."""
+    from ur10fd.resources import shipped_model
+
+    return shipped_model("study")
 
 
 @pytest.fixture(scope="session")
@@ -39,10 +40,10 @@ def tiny_checkpoint(tmp_path_factory):
         from hydra import compose, initialize_config_dir
 
         from ur10fd import jobs
-        from ur10fd.config import register_schema
+        from ur10fd.config.schema import register_schema
 
         register_schema()
-        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
             cfg = compose(config_name="train", overrides=["trainer.max_epochs=3", "trainer.figures=false",
                                                           "trainer.tensorboard=false", "freq=50",
                                                           "trainer.progress=none"])

@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from ur10fd import bench
-from ur10fd.kinematics import dh_fk
+from ur10fd.sim.kinematics import dh_fk
 
 REPO = Path(__file__).resolve().parent.parent
 

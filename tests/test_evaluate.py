@@ -7,14 +7,16 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from ur10fd.resources import conf_dir
 from hydra import compose, initialize_config_dir
 
 from ur10fd import jobs
-from ur10fd.config import register_schema
-from ur10fd.features import get_features
+from ur10fd.config.schema import register_schema
+from ur10fd.learn.features import get_features
 
 REPO = Path(__file__).resolve().parent.parent
-CONF = str(REPO / "conf")
+CONF = str(conf_dir())
 register_schema()
 
 
@@ -81,7 +83,7 @@ def test_refuses_other_robot(tiny_ckpt, tmp_path):
 
 def test_cli_one_line_errors(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    for args, msg in ([[], "checkpoint is required"], [["checkpoint=/nope.pt"], "checkpoint '/nope.pt' does not exist"],
+    for args, msg in ([[], "checkpoint is required"], [["checkpoint=/nope.pt"], "checkpoint='/nope.pt' is not allowed: must be a shipped model (study)"],
                       [["checkpoint=x.pt", "split=half"], "split='half' is not allowed: must be one of all, test"]):
         r = subprocess.run([sys.executable, "-m", "ur10fd.evaluate", *args], cwd=tmp_path, capture_output=True,
                            text=True, env=env)

@@ -1,4 +1,4 @@
-"""Export for deployment (ur10fd.export): TorchScript and ONNX with the scaler folded in; their
+"""Export for deployment (ur10fd.io.export): TorchScript and ONNX with the scaler folded in; their
 outputs equal the checkpoint's. Needs onnx and onnxruntime (test extras)."""
 
 import json
@@ -12,9 +12,11 @@ import onnxruntime as ort
 import pytest
 import torch
 
-from ur10fd.checkpoint import load_diagnoser
-from ur10fd.data import seed_dataset
-from ur10fd.export import ONNX_NAME, TORCHSCRIPT_NAME, ExportConfig, export, run
+from ur10fd.io.checkpoint import load_diagnoser
+from ur10fd.io.export import ONNX_NAME, TORCHSCRIPT_NAME, export
+from ur10fd.jobs.exporting import ExportConfig
+from ur10fd.jobs.exporting import run_export as run
+from ur10fd.learn.data import seed_dataset
 
 REPO = Path(__file__).resolve().parent.parent
 # torch 2.13 deprecates TorchScript (torch.jit.*); the issue asks for a TorchScript file all the same
@@ -81,7 +83,7 @@ def test_export_config_errors(tmp_path):
 
     with pytest.raises(ValueError, match="checkpoint is required"):
         run(OmegaConf.structured(ExportConfig), tmp_path)
-    with pytest.raises(ValueError, match=r"checkpoint='/nope.pt' is not allowed: must be an existing"):
+    with pytest.raises(ValueError, match=r"checkpoint='/nope.pt' is not allowed: must be a shipped model"):
         run(OmegaConf.structured(ExportConfig(checkpoint="/nope.pt")), tmp_path)
 
 
@@ -99,7 +101,7 @@ def test_export_of_a_confident_model_with_large_logits(tmp_path, tiny_checkpoint
     """Trained nets reach logits of tens: the float32 check is relative to their size."""
     import torch
 
-    from ur10fd.export import export
+    from ur10fd.io.export import export
 
     ckpt = torch.load(tiny_checkpoint, weights_only=True)
     for state in (ckpt["model"]["state"], ckpt["trainer"]["best_model_state"]):

@@ -7,8 +7,8 @@ import math
 import pytest
 import torch
 
-from ur10fd import kinematics
-from ur10fd.kinematics import Robot, dh_fk
+from ur10fd.sim import kinematics
+from ur10fd.sim.kinematics import Robot, dh_fk
 
 # float32: both sides round differently (pk in float32 end to end); poses are O(1 m)
 TOL = {torch.float64: 1e-12, torch.float32: 2e-5}

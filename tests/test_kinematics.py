@@ -5,7 +5,14 @@ import sys
 import pytest
 import torch
 
-from ur10fd.kinematics import DEFAULT_URDF, UR10_DH, Robot, dh_fk, dh_to_urdf, load_robot
+from ur10fd.sim.kinematics import (
+    DEFAULT_URDF,
+    UR10_DH,
+    Robot,
+    dh_fk,
+    dh_to_urdf,
+    load_robot,
+)
 
 
 def random_q(n, dtype=torch.float64, seed=0):

@@ -1,4 +1,4 @@
-"""Online diagnosis (ur10fd.online, ur10fd.monitor) and robot logs (ur10fd.rtde_log)."""
+"""Online diagnosis (ur10fd.online, ur10fd.monitor) and robot logs (ur10fd.io.robot_log)."""
 
 import json
 import math
@@ -11,22 +11,40 @@ import numpy as np
 import pytest
 import torch
 
-from ur10fd.checkpoint import load_diagnoser
-from ur10fd.data import faulted_features
-from ur10fd.faults import FaultSpec, joint_mask
-from ur10fd.features import get_features
-from ur10fd.online import (DecisionLogic, DecisionParams, PoseLogSource, SampleDiagnoser, SampleKinematics,
-                           ScenarioSource, alarm_events, read_trace_csv, run_monitor, run_stream, summarise)
-from ur10fd.rtde_log import matrix_to_rotvec, read_log, rotvec_to_matrix, simulate_log
-from ur10fd.trajectory import make_trajectory
+from ur10fd.resources import conf_dir
+from ur10fd.io.checkpoint import load_diagnoser
+from ur10fd.io.robot_log import (
+    matrix_to_rotvec,
+    read_log,
+    rotvec_to_matrix,
+    simulate_log,
+)
+from ur10fd.learn.data import faulted_features
+from ur10fd.learn.features import get_features
+from ur10fd.online import (
+    DecisionLogic,
+    DecisionParams,
+    PoseLogSource,
+    SampleDiagnoser,
+    SampleKinematics,
+    ScenarioSource,
+    alarm_events,
+    read_trace_csv,
+    run_stream,
+    summarise,
+)
+from ur10fd.jobs.monitoring import run_monitor
+from ur10fd.sim.faults import FaultSpec, joint_mask
+from ur10fd.sim.trajectory import make_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
-CONF = REPO / "conf"
+CONF = conf_dir()
 
 
 # ---- fixtures ----------------------------------------------------------------------------------
 def compose(config_name: str, overrides: list):
-    from hydra import compose as hcompose, initialize_config_dir
+    from hydra import compose as hcompose
+    from hydra import initialize_config_dir
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         return hcompose(config_name=config_name, overrides=overrides)
@@ -43,7 +61,7 @@ def exported_stream(exported):
 
 
 def monitor_cfg(overrides: list):
-    from ur10fd.monitor_config import register_schema
+    from ur10fd.config.monitor import register_schema
 
     register_schema()
     return compose("monitor", overrides)
@@ -233,7 +251,7 @@ def test_log_offsets_and_tracker_columns(tmp_path, robot):
     path = simulate_log(tmp_path / "off.csv", traj, 50, 5, spec, robot, tcp_offset=tcp, base_offset=base)
     ref = read_log(tmp_path / "off.csv", {"tcp_offset": tcp, "base_offset": base}).pose
     t, q = traj.sample(50)
-    from ur10fd.faults import inject
+    from ur10fd.sim.faults import inject
 
     T = robot.fk(inject(q, t, joint_mask(5, 6).expand_as(q), spec))
     assert torch.allclose(ref, T, atol=1e-12)
@@ -351,7 +369,7 @@ def test_run_monitor_checkpoint_and_realtime(tmp_path, tiny_checkpoint):
     ("freq=0", "freq=0.0 is not allowed: must be a sampling rate > 0 Hz"),
 ])
 def test_monitor_config_errors(exported_path, override, match):
-    from ur10fd.monitor_config import validate
+    from ur10fd.config.monitor import validate
 
     with pytest.raises(ValueError, match=match):
         validate(monitor_cfg([f"checkpoint={exported_path}", override]))

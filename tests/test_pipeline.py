@@ -6,12 +6,23 @@ import math
 import pytest
 import torch
 
-from ur10fd.data import FixedBatches, OnTheFlyBatches, scenario_dataset, seed_dataset, stratified_split
-from ur10fd.faults import FaultSpec, inject, joint_mask, label_from_mask
-from ur10fd.features import pose_rpy, zyx_euler_deg
-from ur10fd.models import load_exported_bpnn
-from ur10fd.normalisation import MinMaxScaler
-from ur10fd.trajectory import SEED_END_DEG, SEED_START_DEG, make_trajectory, sample_times
+from ur10fd.learn.data import (
+    FixedBatches,
+    OnTheFlyBatches,
+    scenario_dataset,
+    seed_dataset,
+    stratified_split,
+)
+from ur10fd.learn.features import pose_rpy, zyx_euler_deg
+from ur10fd.learn.models import load_exported_bpnn
+from ur10fd.learn.normalisation import MinMaxScaler
+from ur10fd.sim.faults import FaultSpec, inject, joint_mask, label_from_mask
+from ur10fd.sim.trajectory import (
+    SEED_END_DEG,
+    SEED_START_DEG,
+    make_trajectory,
+    sample_times,
+)
 
 
 # ---- trajectory --------------------------------------------------------------------------------
@@ -211,8 +222,8 @@ def test_on_the_fly_draw_matches_the_float64_pipeline(robot):
     y2 = torch.randint(0, 7, (64,), generator=src._g)
     t = torch.rand(64, generator=src._g, dtype=torch.float64) * traj.duration_s
     assert torch.equal(y, y2)
-    from ur10fd.data import faulted_features
-    from ur10fd.features import get_features
+    from ur10fd.learn.data import faulted_features
+    from ur10fd.learn.features import get_features
 
     mask = torch.stack([joint_mask(int(c), 6) for c in y])
     X64 = faulted_features(robot, get_features("pose_rpy"), traj.q_rad(t), t, mask, spec)

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from ur10fd.report import main, write_report
+from ur10fd.jobs.report import main, write_report
+from ur10fd.resources import paper_tables
 
-PAPER = Path(__file__).resolve().parent.parent.parent / "shared" / "reference" / "paper_tables.json"
+PAPER = paper_tables()
 
 
 def scores(acc, ce=0.7):

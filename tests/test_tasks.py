@@ -3,15 +3,17 @@
 import pytest
 import torch
 
-from ur10fd.config import TrainConfig
-from ur10fd.data import FixedBatches
-from ur10fd.entry import check_overrides
-from ur10fd.faults import joint_mask
-from ur10fd.models import build_model
-from ur10fd.tasks import TASKS, FaultClass, get_task
-from ur10fd.trainer import Trainer
+from ur10fd.resources import conf_dir
 
-CONF = str(__import__("pathlib").Path(__file__).resolve().parent.parent / "conf")
+from ur10fd.config.schema import TrainConfig
+from ur10fd.jobs.entry import check_overrides
+from ur10fd.learn.data import FixedBatches
+from ur10fd.learn.models import build_model
+from ur10fd.learn.tasks import TASKS, FaultClass, get_task
+from ur10fd.learn.trainer import Trainer
+from ur10fd.sim.faults import joint_mask
+
+CONF = str(conf_dir())
 
 
 def test_fault_class_targets_outputs_and_scores():

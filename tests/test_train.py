@@ -9,15 +9,18 @@ from pathlib import Path
 
 import pytest
 import torch
+
+from ur10fd.resources import conf_dir
 from hydra import compose, initialize_config_dir
 
-from ur10fd import checkpoint, jobs
-from ur10fd.config import TrainConfig, register_schema, validate
-from ur10fd.entry import check_overrides
-from ur10fd.optim import TrainGDX
+from ur10fd import jobs
+from ur10fd.io import checkpoint
+from ur10fd.config.schema import TrainConfig, register_schema, validate
+from ur10fd.jobs.entry import check_overrides
+from ur10fd.learn.optim import TrainGDX
 
 REPO = Path(__file__).resolve().parent.parent
-CONF = str(REPO / "conf")
+CONF = str(conf_dir())
 TINY = ["freq=50", "trainer.progress=none", "data.batch_size=128"]
 
 register_schema()
@@ -137,7 +140,7 @@ def test_checkpoint_round_trip(tiny_run):
                 "ur10fd_version", "format_version"):
         assert key in ckpt
     d = checkpoint.load_diagnoser(out / "checkpoints" / "best.pt")
-    from ur10fd.data import seed_dataset
+    from ur10fd.learn.data import seed_dataset
 
     X, y = seed_dataset(50, 1.0)
     acc = (d.logits(X).argmax(1) == y).double().mean().item()
@@ -248,7 +251,7 @@ def test_interrupt_inside_an_epoch_keeps_an_exact_resume_point(tmp_path, monkeyp
     common = TINY + ["trainer.patience=100", "trainer.figures=false", "trainer.tensorboard=false",
                      "trainer.checkpoint_every=2"]
     full, _ = run(tmp_path, common + ["trainer.max_epochs=8"], "full")
-    from ur10fd.data import FixedBatches
+    from ur10fd.learn.data import FixedBatches
 
     calls = {"n": 0}
     real_iter = FixedBatches.__iter__

@@ -11,7 +11,7 @@ median of the per-repeat ratios.
   float32 and float64; pytorch-kinematics' own ``forward_kinematics`` for context.
 - ``generation``: samples/s of :meth:`OnTheFlyBatches.draw` and its share of a training step
   (draw + forward + backward + optimiser step).
-- ``trainer``: epoch time of :class:`ur10fd.trainer.Trainer` against a bare torch loop over the
+- ``trainer``: epoch time of :class:`ur10fd.learn.trainer.Trainer` against a bare torch loop over the
   same batches, model, optimiser (validation every epoch in both).
 - ``online``: per-sample latency (p50, p99) of the monitor's stages, one sample per call:
   inject -> fk -> features -> scaler -> model -> softmax.
@@ -38,7 +38,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 import torch
 
-from .optim import build_optimizer
+from ur10fd.learn.optim import build_optimizer
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO / "bench.json"
@@ -91,7 +91,7 @@ def ratio_median(num: list[float], den: list[float]) -> float:
 def numpy_dh_fk(q_rad: np.ndarray, dh=None) -> np.ndarray:
     """``prod_i Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` for q_rad (N, dof) radians -> (N, 4, 4)
     metres, in q's dtype (float32 or float64): one batched 4x4 product per joint."""
-    from .kinematics import UR10_DH
+    from ur10fd.sim.kinematics import UR10_DH
 
     dh = dh or UR10_DH
     n, dt = q_rad.shape[0], q_rad.dtype
@@ -113,7 +113,7 @@ def numpy_dh_fk(q_rad: np.ndarray, dh=None) -> np.ndarray:
 # 1. Forward kinematics
 # --------------------------------------------------------------------------------------------
 def bench_fk(robot, batches: Sequence[int], repeats_for: Callable[[int], int], pk_max_batch: int) -> list[dict]:
-    from .kinematics import dh_fk
+    from ur10fd.sim.kinematics import dh_fk
 
     rows = []
     g = torch.Generator().manual_seed(0)
@@ -157,10 +157,10 @@ def bench_fk(robot, batches: Sequence[int], repeats_for: Callable[[int], int], p
 # Shared fixtures: the study's scenario at 200 Hz, a fitted scaler, the study's network shape
 # --------------------------------------------------------------------------------------------
 def _scenario(sample_hz: float = 200.0):
-    from .data import default_robot, scenario_dataset, stratified_split
-    from .faults import FaultSpec
-    from .normalisation import MinMaxScaler
-    from .trajectory import make_trajectory
+    from ur10fd.learn.data import default_robot, scenario_dataset, stratified_split
+    from ur10fd.learn.normalisation import MinMaxScaler
+    from ur10fd.sim.faults import FaultSpec
+    from ur10fd.sim.trajectory import make_trajectory
 
     robot = default_robot()
     traj = make_trajectory("linear")
@@ -172,7 +172,7 @@ def _scenario(sample_hz: float = 200.0):
 
 
 def _model(seed: int = 0):
-    from .models import build_model
+    from ur10fd.learn.models import build_model
 
     torch.manual_seed(seed)
     return build_model("bpnn", 6, 7)
@@ -182,7 +182,7 @@ def _model(seed: int = 0):
 # 2. On-the-fly batch generation and its share of a training step
 # --------------------------------------------------------------------------------------------
 def bench_generation(batch_size: int, repeats: int) -> dict:
-    from .data import OnTheFlyBatches
+    from ur10fd.learn.data import OnTheFlyBatches
 
     robot, traj, spec, _, _, scaler = _scenario()
     source = OnTheFlyBatches(traj, spec, scaler, robot, batch_size=batch_size, batches_per_epoch=1, seed=1)
@@ -215,8 +215,8 @@ def bench_generation(batch_size: int, repeats: int) -> dict:
 def bench_trainer(epochs: int, repeats: int, batch_size: int = 256) -> dict:
     import copy
 
-    from .data import FixedBatches
-    from .trainer import Trainer
+    from ur10fd.learn.data import FixedBatches
+    from ur10fd.learn.trainer import Trainer
 
     _, _, _, ds, (tr, va, _), scaler = _scenario()
     U = scaler(ds.X).to(torch.float32)
@@ -270,14 +270,14 @@ def bench_online(samples: int, warmup: int = 200) -> dict:
     and diagnosis alone (pose -> features -> scaler -> network -> posteriors -> decision)."""
     import math as _m
 
-    from .checkpoint import Diagnoser
-    from .online import DecisionLogic, SampleDiagnoser, ScenarioSource, run_stream
+    from ur10fd.io.checkpoint import Diagnoser
+    from ur10fd.online import DecisionLogic, SampleDiagnoser, ScenarioSource, run_stream
 
     robot, traj, spec, _, _, scaler = _scenario()
     model = _model().eval()
     diag = SampleDiagnoser(Diagnoser(model, scaler, "pose_rpy", [f"c{k}" for k in range(7)], None, "bench", "bench"))
     # a trajectory long enough for warm-up + samples at 200 Hz
-    from .trajectory import make_trajectory
+    from ur10fd.sim.trajectory import make_trajectory
 
     duration = (samples + warmup) / 200.0
     long_traj = make_trajectory("linear", duration_s=duration)
@@ -324,8 +324,8 @@ def _memory_child(out_dir: str, overrides: list[str], threads: int) -> None:
     at_import = _peak_rss_kb()
     from hydra import compose, initialize_config_dir
 
-    from . import jobs
-    from .config import register_schema
+    from ur10fd import jobs
+    from ur10fd.config.schema import register_schema
 
     register_schema()
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
@@ -466,7 +466,7 @@ def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections
         overrides = ["freq=50", "trainer.max_epochs=2", *MEMORY_OVERRIDES[2:]] if quick else MEMORY_OVERRIDES
         res["memory"] = bench_memory(overrides, threads)
     if "fk" in sections:
-        from .data import default_robot
+        from ur10fd.learn.data import default_robot
 
         batches = (1, 1000) if quick else (1, 1_000, 10_000, 1_000_000)
         reps = (lambda n: 3) if quick else (lambda n: 5 if n >= 1_000_000 else (21 if n >= 10_000 else 51))

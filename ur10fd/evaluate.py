@@ -13,17 +13,18 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from .config import EvalConfig, register_schema
-from .entry import preflight, run_job
+from ur10fd.config.schema import EvalConfig, register_schema
+from ur10fd.jobs.entry import preflight, run_job
+from ur10fd.resources import conf_dir
 
 register_schema()
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+CONF_DIR = str(conf_dir())
 
 
 @hydra.main(config_path=CONF_DIR, config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from . import jobs
+    from ur10fd import jobs
 
     def closing(result: dict, out_dir: Path) -> str:
         m, s = result["metrics"], result["scenario"]

@@ -1,195 +1,28 @@
-"""Export for deployment: ``python -m ur10fd.export checkpoint=PATH`` writes the diagnoser as
-TorchScript and ONNX, the min-max scaler folded in, so a deployment needs neither ur10fd nor its
-bounds: raw features ``(N, F)`` float64 in feature units -> ``logits`` and ``posteriors`` ``(N, C)``.
-
-- ``diagnoser.torchscript.pt``: ``torch.jit.load(path)(features) -> (logits, posteriors)``;
-- ``diagnoser.onnx``: input ``features``, outputs ``logits``, ``posteriors``, dynamic batch;
-- ``export.json``: feature and class names, dtypes, the source checkpoint, and the largest
-  difference of each file's outputs from the checkpoint's on the scenario's data set.
-
-The graph is the checkpoint's own computation (:meth:`ur10fd.checkpoint.Diagnoser.logits`): scale
-in float64 with the training bounds and clip to [0, 1], cast to the network's dtype, network,
-softmax.
-"""
+"""``python -m ur10fd.export checkpoint=PATH``: TorchScript and ONNX files of a model with its
+scaler folded in (raw features in, logits and posteriors out). Thin: the job is
+:func:`ur10fd.jobs.exporting.run_export`."""
 
 from __future__ import annotations
 
-import json
 import sys
-import warnings
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Optional
 
-import torch
-from torch import nn
+import hydra
 
-from .checkpoint import Diagnoser, load_diagnoser
+from ur10fd.jobs.entry import preflight, run_job
+from ur10fd.jobs.exporting import ExportConfig, register_schema
+from ur10fd.resources import conf_dir
 
-TORCHSCRIPT_NAME = "diagnoser.torchscript.pt"
-ONNX_NAME = "diagnoser.onnx"
+register_schema()
+CONF_DIR = str(conf_dir())
 
 
-class DeployedDiagnoser(nn.Module):
-    """Raw features (N, F) float64 -> (logits (N, C), posteriors (N, C)) in the network's dtype,
-    the scaler folded in as buffers."""
+@hydra.main(config_path=CONF_DIR, config_name="export", version_base="1.3")
+def main(cfg) -> None:
+    from ur10fd.jobs.exporting import closing_line, run_export
 
-    def __init__(self, diagnoser: Diagnoser):
-        super().__init__()
-        sc = diagnoser.scaler
-        self.register_buffer("xmin", sc.xmin.to(torch.float64).clone())
-        self.register_buffer("span", torch.clamp(sc.xmax - sc.xmin, min=sc.eps).to(torch.float64).clone())
-        self.clip = bool(sc.clip)
-        self.model = diagnoser.model
-        self.dtype = next(diagnoser.model.parameters()).dtype
+    run_job("ur10fd.export", lambda out, ov: run_export(cfg, out), closing_line)
 
-    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        u = (features.to(torch.float64) - self.xmin) / self.span
-        if self.clip:
-            u = u.clamp(0.0, 1.0)
-        logits = self.model(u.to(self.dtype))
-        return logits, torch.softmax(logits, dim=-1)
-
-
-def check_set(diagnoser: Diagnoser) -> torch.Tensor:
-    """The raw features to compare on: the scenario the checkpoint was trained on (every class),
-    or the study's 200 Hz / 0.5 deg data set for the exported network; (M, F) float64."""
-    from .data import scenario_dataset
-    from .faults import FaultSpec
-    from .trajectory import make_trajectory
-
-    cfg = diagnoser.config or {}
-    tr = cfg.get("trajectory", {})
-    traj = make_trajectory(tr.get("kind", "linear"), **{k: v for k, v in tr.items() if k != "kind"})
-    dist = cfg.get("disturbance", {})
-    spec = FaultSpec("offset", cfg.get("fault_deg", 0.5), dist.get("amplitude_deg", 0.0), dist.get("freq_hz", 1.0))
-    ds = scenario_dataset(traj, cfg.get("freq", 200.0), spec, feature=diagnoser.feature)
-    # a few samples outside the training bounds too: the clip must be in the graph
-    g = torch.Generator().manual_seed(0)
-    span = ds.X.max(0).values - ds.X.min(0).values
-    wide = ds.X[:64] + (torch.rand(64, ds.X.shape[1], generator=g, dtype=torch.float64) - 0.5) * 4 * span
-    return torch.cat((ds.X, wide))
-
-
-def max_diff(a: torch.Tensor, b: torch.Tensor) -> float:
-    return float((a.to(torch.float64) - b.to(torch.float64)).abs().max())
-
-
-def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: bool = True) -> dict:
-    """Write the TorchScript and ONNX files of ``checkpoint`` (a ``.pt`` or the exported JSON)
-    into ``out_dir``; returns the content of ``export.json``."""
-    diagnoser = load_diagnoser(checkpoint)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    module = DeployedDiagnoser(diagnoser).eval()
-    F = diagnoser.scaler.xmin.shape[0]
-    example = torch.zeros(2, F, dtype=torch.float64)
-    ts_path, onnx_path = out_dir / TORCHSCRIPT_NAME, out_dir / ONNX_NAME
-    with torch.no_grad(), warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # torch 2.13 deprecates TorchScript; it still works
-        scripted = torch.jit.trace(module, (example,), check_trace=False)
-        scripted.save(str(ts_path))
-        try:
-            import onnx  # noqa: F401  (the exporter needs it)
-        except ImportError:
-            raise ValueError("ONNX export needs the onnx package (pip install onnx onnxruntime)") from None
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            torch.onnx.export(module, (example,), str(onnx_path), dynamo=False, opset_version=int(opset),
-                              input_names=["features"], output_names=["logits", "posteriors"],
-                              dynamic_axes={"features": {0: "batch"}, "logits": {0: "batch"},
-                                            "posteriors": {0: "batch"}})
-    info = {
-        "source": str(checkpoint), "kind": diagnoser.kind, "feature": diagnoser.feature,
-        "feature_names": list(diagnoser.scaler.feature_names) or None, "class_names": diagnoser.class_names,
-        "input": {"name": "features", "shape": ["batch", F], "dtype": "float64", "units": "feature units (raw)"},
-        "outputs": {"logits": str(module.dtype).replace("torch.", ""), "posteriors": str(module.dtype).replace("torch.", "")},
-        "torchscript": str(ts_path), "onnx": str(onnx_path), "opset": int(opset),
-        "scaler": {"xmin": diagnoser.scaler.xmin.tolist(), "xmax": diagnoser.scaler.xmax.tolist(), "clip": diagnoser.scaler.clip},
-    }
-    if check:
-        info["check"] = verify(diagnoser, ts_path, onnx_path)
-    (out_dir / "export.json").write_text(json.dumps(info, indent=2))
-    return info
-
-
-def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path) -> dict:
-    """Largest differences of the exported files' outputs from the checkpoint's, on
-    :func:`check_set`; raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32), relative
-    to the size of the logits (a trained net's logits reach tens; float32 keeps ~7 digits)."""
-    X = check_set(diagnoser)
-    ref_logits = diagnoser.logits(X)
-    ref_post = torch.softmax(ref_logits, -1)
-    dtype = ref_logits.dtype
-    tol = (1e-12 if dtype == torch.float64 else 1e-5) * max(1.0, float(ref_logits.abs().max()))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        ts = torch.jit.load(str(ts_path))
-    with torch.no_grad():
-        l_ts, p_ts = ts(X)
-    out = {"n_samples": int(X.shape[0]), "tolerance": tol,
-           "torchscript_logits": max_diff(l_ts, ref_logits), "torchscript_posteriors": max_diff(p_ts, ref_post)}
-    try:
-        import onnxruntime as ort
-    except ImportError:
-        out["onnx"] = "not checked: onnxruntime is not installed"
-    else:
-        sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
-        l_ox, p_ox = sess.run(["logits", "posteriors"], {"features": X.numpy()})
-        out["onnx_logits"] = max_diff(torch.from_numpy(l_ox), ref_logits)
-        out["onnx_posteriors"] = max_diff(torch.from_numpy(p_ox), ref_post)
-    worst = max(v for k, v in out.items() if k.endswith(("_logits", "_posteriors")))
-    if worst > tol:
-        raise ValueError(f"exported outputs differ from the checkpoint's by {worst:.3g} (> {tol:.3g}); "
-                         f"the files are written but do not reproduce it: {out}")
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# Hydra entry point
-# --------------------------------------------------------------------------------------------
-@dataclass
-class ExportConfig:
-    checkpoint: Optional[str] = None  # required: a ur10fd checkpoint (.pt) or the exported network (.json)
-    out_dir: Optional[str] = None  # null: Hydra's run directory
-    opset: int = 17
-    check: bool = True  # compare the files' outputs with the checkpoint's (onnxruntime for ONNX)
-
-
-def _register_schema() -> None:
-    from hydra.core.config_store import ConfigStore
-
-    ConfigStore.instance().store(name="export_schema", node=ExportConfig)
-
-
-def run(cfg, out_dir: Path) -> dict:
-    if not cfg.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the exported network .json)")
-    if not Path(cfg.checkpoint).is_file():
-        raise ValueError(f"checkpoint={cfg.checkpoint!r} is not allowed: must be an existing .pt or .json file")
-    if not 9 <= cfg.opset <= 21:
-        raise ValueError(f"opset={cfg.opset!r} is not allowed: must be an ONNX opset in 9..21")
-    return export(cfg.checkpoint, Path(cfg.out_dir) if cfg.out_dir else out_dir, cfg.opset, cfg.check)
-
-
-def _closing(info: dict, out_dir: Path) -> str:
-    c = info.get("check", {})
-    diffs = ", ".join(f"{k} {v:.2g}" for k, v in c.items() if isinstance(v, float) and k != "tolerance")
-    return f"wrote {Path(info['torchscript']).name} and {Path(info['onnx']).name} ({diffs or 'not checked'}) -> {Path(info['onnx']).parent}"
-
-
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
-
-_register_schema()
 
 if __name__ == "__main__":
-    import hydra
-
-    from .entry import preflight, run_job
-
-    @hydra.main(config_path=CONF_DIR, config_name="export", version_base="1.3")
-    def main(cfg) -> None:
-        run_job("ur10fd.export", lambda out, ov: run(cfg, out), _closing)
-
     preflight("ur10fd.export", sys.argv[1:], ExportConfig, CONF_DIR)
     main()

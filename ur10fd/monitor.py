@@ -8,24 +8,24 @@ accuracy, the detection delay, the false alarms and the measured latency.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
-from .entry import preflight, run_job
-from .monitor_config import MonitorConfig, register_schema
+from ur10fd.config.monitor import MonitorConfig, register_schema
+from ur10fd.jobs.entry import preflight, run_job
+from ur10fd.resources import conf_dir
 
 register_schema()
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+CONF_DIR = str(conf_dir())
 
 
 @hydra.main(config_path=CONF_DIR, config_name="monitor", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from . import online
+    from ur10fd.jobs import closing_line, run_monitor
 
-    result = run_job("ur10fd.monitor", lambda out, ov: online.run_monitor(cfg, out), online.closing_line)
+    result = run_job("ur10fd.monitor", lambda out, ov: run_monitor(cfg, out), closing_line)
     if result is None or result.get("accuracy_decision") is None:
         return float("nan")
     return float(result["accuracy_decision"])

@@ -11,4 +11,4 @@ job:
       exclude_keys: [resume, trainer.progress, trainer.threads, hydra.launcher.n_jobs]
 callbacks:
   sweep_summary:
-    _target_: ur10fd.sweep.SweepSummary
+    _target_: ur10fd.jobs.sweep.SweepSummary

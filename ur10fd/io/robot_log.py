@@ -31,9 +31,9 @@ from typing import Sequence
 
 import torch
 
-from .faults import FaultSpec, inject, joint_mask
-from .kinematics import Robot
-from .trajectory import Trajectory
+from ur10fd.sim.faults import FaultSpec, inject, joint_mask
+from ur10fd.sim.kinematics import Robot
+from ur10fd.sim.trajectory import Trajectory
 
 DELIMITERS = {"comma": ",", "space": " "}
 
@@ -125,7 +125,7 @@ def _get(fmt, key, default):
 def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
     """Read a ``ur_rtde`` (comma) or RTDE client (space) recording.
 
-    ``fmt``: a :class:`ur10fd.monitor_config.RecordingConfig` (or a dict / None for the defaults).
+    ``fmt``: a :class:`ur10fd.config.monitor.RecordingConfig` (or a dict / None for the defaults).
     A bad log raises a one-line ``ValueError`` naming the file, the line and the column.
     """
     path = Path(path)

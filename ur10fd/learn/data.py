@@ -15,12 +15,12 @@ from typing import Iterator, Optional, Sequence
 
 import torch
 
-from . import _checks
-from .faults import FaultSpec, inject, joint_mask
-from .features import FeatureKind, get_features
-from .kinematics import Robot, load_robot
-from .normalisation import MinMaxScaler
-from .trajectory import Trajectory, make_trajectory, matlab_round
+from ur10fd import _checks
+from ur10fd.learn.features import FeatureKind, get_features
+from ur10fd.learn.normalisation import MinMaxScaler
+from ur10fd.sim.faults import FaultSpec, inject, joint_mask
+from ur10fd.sim.kinematics import Robot, load_robot
+from ur10fd.sim.trajectory import Trajectory, make_trajectory, matlab_round
 
 _DEFAULT_ROBOT: Optional[Robot] = None
 

@@ -15,8 +15,8 @@ from typing import Sequence
 import torch
 from torch import nn
 
-from .normalisation import MinMaxScaler
-from .registry import Registry
+from ur10fd.learn.normalisation import MinMaxScaler
+from ur10fd.registry import Registry
 
 MODELS: Registry = Registry("model")
 

@@ -11,7 +11,7 @@ from typing import Callable, Iterable
 
 import torch
 
-from .registry import Registry
+from ur10fd.registry import Registry
 
 OPTIMIZERS: Registry = Registry("optimizer")
 

@@ -71,7 +71,7 @@ def check_overrides(args: list[str], schema, conf_dir: str | Path) -> None:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from .config import check_value
+    from ur10fd.config.schema import check_value
 
     conf_dir = Path(conf_dir)
     groups = {p.name: sorted(f.stem for f in p.glob("*.yaml")) for p in conf_dir.iterdir() if p.is_dir()}

@@ -14,8 +14,8 @@ from typing import Sequence
 
 import torch
 
-from . import _checks
-from .registry import Registry
+from ur10fd import _checks
+from ur10fd.registry import Registry
 
 #: The study's path (Table II), degrees.
 SEED_START_DEG = (0.0, -90.0, 90.0, 0.0, 0.0, 0.0)

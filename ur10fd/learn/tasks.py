@@ -12,9 +12,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .faults import label_from_mask
-from .metrics import classification_metrics
-from .registry import Registry
+from ur10fd.learn.metrics import classification_metrics
+from ur10fd.registry import Registry
+from ur10fd.sim.faults import label_from_mask
 
 TASKS: Registry = Registry("task")
 
@@ -59,7 +59,7 @@ class FaultClass(Task):
         return dof + 1
 
     def output_names(self, dof: int) -> list[str]:
-        from .data import class_names
+        from ur10fd.learn.data import class_names
 
         return class_names(dof)
 

@@ -17,8 +17,8 @@ from typing import Sequence, Union
 
 import torch
 
-from . import _checks
-from .registry import Registry
+from ur10fd import _checks
+from ur10fd.registry import Registry
 
 FAULT_KINDS: Registry = Registry("fault kind")
 

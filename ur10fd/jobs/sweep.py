@@ -13,7 +13,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-log = logging.getLogger("ur10fd.sweep")
+log = logging.getLogger("ur10fd.jobs.sweep")
 
 METRICS = ("accuracy", "precision", "recall", "auroc", "cross_entropy")
 #: what a completed job of each entry point leaves: train / evaluate, monitor, export

@@ -11,8 +11,12 @@ from typing import Any, List, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
-from .config import DisturbanceConfig, TrajectoryConfig
-from .online import DecisionParams  # the decision node's schema is the decision logic's own parameters
+from ur10fd.io.checkpoint import resolve_checkpoint
+
+from ur10fd.config.schema import DisturbanceConfig, TrajectoryConfig
+from ur10fd.online import (
+    DecisionParams,  # the decision node's schema is the decision logic's own parameters
+)
 
 
 @dataclass
@@ -73,13 +77,12 @@ def _num(v) -> bool:
 def validate(cfg: DictConfig | dict) -> None:
     """Every range check on a composed monitor config; the first failure raises a one-line
     ``ValueError`` naming the key."""
-    from .config import check_value
+    from ur10fd.config.schema import check_value
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     if not c.checkpoint:
         raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the exported network .json)")
-    if not Path(c.checkpoint).is_file():
-        _fail("checkpoint", c.checkpoint, "an existing .pt checkpoint or exported-network .json file")
+    resolve_checkpoint(c.checkpoint)
     for key in ("freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "trajectory.duration_s",
                 "trajectory.kind"):
         check_value(key, OmegaConf.select(c, key))

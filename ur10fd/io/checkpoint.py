@@ -23,8 +23,8 @@ from typing import Any, Optional
 import numpy as np
 import torch
 
-from .models import build_model
-from .normalisation import MinMaxScaler
+from ur10fd.learn.models import build_model
+from ur10fd.learn.normalisation import MinMaxScaler
 
 FORMAT_VERSION = 1
 REQUIRED = ("format_version", "model", "config", "scaler", "feature_names", "class_names", "epoch")
@@ -129,11 +129,26 @@ class Diagnoser:
         return self.model(self.scaler(X_raw.to(torch.float64)).to(dtype))
 
 
+def resolve_checkpoint(name_or_path: str | Path, key: str = "checkpoint") -> Path:
+    """A shipped model's name (``study``; :data:`ur10fd.resources.SHIPPED_MODELS`) or a path, as an
+    existing file; a one-line ``ValueError`` naming ``key`` and what is allowed otherwise."""
+    from ur10fd.resources import SHIPPED_MODELS
+
+    if isinstance(name_or_path, str) and name_or_path in SHIPPED_MODELS:
+        return SHIPPED_MODELS[name_or_path]
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise ValueError(f"{key}={str(name_or_path)!r} is not allowed: must be a shipped model "
+                         f"({', '.join(sorted(SHIPPED_MODELS))}) or an existing .pt checkpoint or exported-network .json file")
+    return path
+
+
 def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
-    """A ur10fd checkpoint (``.pt``) or the study's exported-network JSON, as a :class:`Diagnoser`."""
-    path = Path(path)
+    """A ur10fd checkpoint (``.pt``), the study's exported-network JSON, or a shipped model by name
+    (``"study"``), as a :class:`Diagnoser`."""
+    path = resolve_checkpoint(path)
     if path.suffix == ".json":
-        from .models import load_exported_bpnn
+        from ur10fd.learn.models import load_exported_bpnn
 
         model, scaler, meta = load_exported_bpnn(path)
         order = meta.get("feature_order") or []

@@ -12,7 +12,7 @@ from typing import Callable, Optional
 
 import torch
 
-from .registry import Registry
+from ur10fd.registry import Registry
 
 FEATURES: Registry = Registry("feature kind")
 

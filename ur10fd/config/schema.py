@@ -10,7 +10,7 @@ from typing import Any, Callable, List, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
-from .trajectory import SEED_DURATION_S, SEED_END_DEG, SEED_START_DEG
+from ur10fd.sim.trajectory import SEED_DURATION_S, SEED_END_DEG, SEED_START_DEG
 
 
 @dataclass
@@ -81,7 +81,7 @@ class TrainConfig:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     seed: int = 0
     features: str = "pose_rpy"
-    task: str = "fault_class"  # what the model is asked (registry ur10fd.tasks.TASKS)
+    task: str = "fault_class"  # what the model is asked (registry ur10fd.learn.tasks.TASKS)
     urdf: Optional[str] = None  # null: the repository's UR10
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     data: DataConfig = field(default_factory=DataConfig)
@@ -170,13 +170,13 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], Any]] = {
     "disturbance.amplitude_deg": (_ge0, "an amplitude >= 0 deg"),
     "disturbance.freq_hz": (_ge0, "a frequency >= 0 Hz"),
     "trajectory.duration_s": (_gt0, "a duration > 0 s"),
-    "trajectory.kind": (_registry_check("ur10fd.trajectory", "TRAJECTORIES"), lambda: _allowed("ur10fd.trajectory", "TRAJECTORIES")),
-    "features": (_registry_check("ur10fd.features", "FEATURES"), lambda: _allowed("ur10fd.features", "FEATURES")),
-    "task": (_registry_check("ur10fd.tasks", "TASKS"), lambda: _allowed("ur10fd.tasks", "TASKS")),
-    "model.name": (_registry_check("ur10fd.models", "MODELS"), lambda: _allowed("ur10fd.models", "MODELS")),
+    "trajectory.kind": (_registry_check("ur10fd.sim.trajectory", "TRAJECTORIES"), lambda: _allowed("ur10fd.sim.trajectory", "TRAJECTORIES")),
+    "features": (_registry_check("ur10fd.learn.features", "FEATURES"), lambda: _allowed("ur10fd.learn.features", "FEATURES")),
+    "task": (_registry_check("ur10fd.learn.tasks", "TASKS"), lambda: _allowed("ur10fd.learn.tasks", "TASKS")),
+    "model.name": (_registry_check("ur10fd.learn.models", "MODELS"), lambda: _allowed("ur10fd.learn.models", "MODELS")),
     "model.activation": (lambda v: v in ("tanh", "sigmoid", "relu", "gelu", "silu"), "one of tanh, sigmoid, relu, gelu, silu"),
     "model.dropout": (lambda v: 0 <= v < 1, "a probability in [0, 1)"),
-    "optim.name": (_registry_check("ur10fd.optim", "OPTIMIZERS"), lambda: _allowed("ur10fd.optim", "OPTIMIZERS")),
+    "optim.name": (_registry_check("ur10fd.learn.optim", "OPTIMIZERS"), lambda: _allowed("ur10fd.learn.optim", "OPTIMIZERS")),
     "model.init": (lambda v: v in ("torch", "nguyen_widrow"), "one of torch, nguyen_widrow"),
     "optim.perf": (lambda v: v in ("sample", "element"), "one of sample, element"),
     "optim.schedule": (lambda v: v in ("none", "cosine"), "one of none, cosine"),

@@ -1,5 +1,5 @@
 """The training loop: the task's loss (cross-entropy for ``fault_class``) on batches from any
-:class:`~ur10fd.data.BatchSource`, validation every epoch, early stopping on the validation loss
+:class:`~ur10fd.learn.data.BatchSource`, validation every epoch, early stopping on the validation loss
 with best-weights restore, exact resume."""
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class Trainer:
         # loss_scale = 1 / C is MATLAB's crossentropy normalisation (mean over all N*C elements);
         # it only changes the step sizes of optimisers that are not scale-invariant.
         if task is None:
-            from .tasks import get_task
+            from ur10fd.learn.tasks import get_task
 
             task = get_task("fault_class")
         self.task = task

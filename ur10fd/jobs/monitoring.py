@@ -1,0 +1,106 @@
+"""The monitor job: config in, stream, trace.csv / scopes.png / summary.json out."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from ur10fd.io.checkpoint import Diagnoser, load_diagnoser
+from ur10fd.online.decision import DecisionLogic, DecisionParams
+from ur10fd.online.sample import SampleDiagnoser
+from ur10fd.online.sources import PoseLogSource, ScenarioSource
+from ur10fd.online.stream import run_stream, summarise
+from ur10fd.online.views import LiveView, scopes_figure, write_trace_csv
+from ur10fd.sim.kinematics import Robot
+
+
+# --------------------------------------------------------------------------------------------
+# The monitor job
+# --------------------------------------------------------------------------------------------
+def build_source(cfg, diagnoser: Diagnoser, robot: Robot):
+    """A :class:`ScenarioSource` from the scenario keys, or a :class:`PoseLogSource` if ``log`` is
+    set. Returns (source, onset_s, sample_hz)."""
+    if cfg.log:
+        from ur10fd.io.robot_log import read_log
+
+        rec = read_log(cfg.log, cfg.recording, dof=robot.dof)
+        truth = _joints(cfg.joint) if cfg.recording.labelled else None
+        src = PoseLogSource(rec, robot, truth, cfg.onset_s)
+        hz = rec.sample_hz
+        return src, (cfg.onset_s if cfg.recording.labelled else None), hz
+    from ur10fd.jobs.scenario import scenario_motion_and_fault
+
+    traj, spec = scenario_motion_and_fault(cfg, cfg.onset_s)
+    return ScenarioSource(traj, cfg.freq, _joints(cfg.joint), spec, robot), cfg.onset_s, float(cfg.freq)
+
+
+def _joints(joint):
+    if isinstance(joint, (list, tuple)) or hasattr(joint, "__len__") and not isinstance(joint, str):
+        return [int(j) if float(j) == int(j) else j for j in joint]
+    return joint
+
+
+def run_monitor(cfg, out_dir: Path) -> dict:
+    """The whole monitor job: stream, then ``trace.csv``, ``scopes.png``, ``summary.json`` in
+    ``out_dir``. Returns the summary."""
+    from ur10fd.config.monitor import validate
+    from ur10fd.io.jsonio import write_json
+    from ur10fd.sim.kinematics import load_robot
+
+    validate(cfg)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_flush_denormal(True)
+    if cfg.threads > 0:
+        torch.set_num_threads(cfg.threads)
+    diagnoser = load_diagnoser(cfg.checkpoint)
+    robot = load_robot(cfg.urdf)
+    if robot.dof != diagnoser.robot_dof:
+        raise ValueError(f"urdf={cfg.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was trained "
+                         f"for {diagnoser.robot_dof}")
+    diag = SampleDiagnoser(diagnoser, fast=cfg.fast)
+    source, onset, hz = build_source(cfg, diagnoser, robot)
+    params = DecisionParams.from_config(cfg.decision)
+    logic = DecisionLogic(diag.n_classes, params)
+    live = LiveView((source.dof, diag.n_features, diag.n_classes), cfg.live_every) if cfg.live else None
+    # warm-up outside the measured loop: first calls page in code paths and buffers
+    for k in range(min(20, source.n)):
+        diag(source.step(k)[2], None)
+    trace = run_stream(source, diag, logic, realtime=cfg.realtime, on_sample=live)
+    truth = source.truth()
+    summary = summarise(trace, truth, onset if onset is not None else 0.0, hz)
+    summary.update({"checkpoint": str(cfg.checkpoint), "diagnoser": diagnoser.kind, "mode": "log" if cfg.log else "scenario",
+                    "log": cfg.log, "fast_path": diag.fast, "realtime": bool(cfg.realtime),
+                    "decision_params": params.__dict__, "class_names": trace.class_names,
+                    "posterior_mean": trace.posteriors.mean(0).tolist()})
+    write_trace_csv(out_dir / "trace.csv", trace)
+    if cfg.scopes:
+        from ur10fd.io import plots
+
+        what = f"log {Path(cfg.log).name}" if cfg.log else (f"joint {cfg.joint}, {cfg.fault_deg} deg, onset {cfg.onset_s} s, "
+                                                           f"{cfg.freq:g} Hz")
+        plots.save(scopes_figure(trace, onset, f"ur10fd.monitor: {what}"), out_dir / "scopes.png")
+    write_json(out_dir / "summary.json", summary)
+    if live is not None:
+        live.plt.ioff()
+    return summary
+
+
+def closing_line(s: dict, out_dir: Path) -> str:
+    """The monitor's one closing line: accuracy, delay, false alarms, latency."""
+    lat = s["latency"]["end_to_end"]
+    parts = []
+    if s.get("accuracy_predicted") is not None:
+        parts.append(f"accuracy predicted {100 * s['accuracy_predicted']:.2f} %, decision {100 * s['accuracy_decision']:.2f} %")
+    det = s.get("detection_decision")
+    if det:
+        parts.append(f"detection delay {det['delay_s'] * 1e3:.1f} ms" if det["detected"] else "fault not detected")
+    fa = s.get("false_alarms")
+    if fa is not None:
+        parts.append(f"{fa['decision_events']} false alarm(s)")
+    dia = s["latency"]["diagnosis"]
+    parts.append(f"latency p50 {lat['p50_us']:.1f} us, p99 {lat['p99_us']:.1f} us, max {lat['max_us']:.1f} us "
+                 f"(diagnosis alone p50 {dia['p50_us']:.1f} us, p99 {dia['p99_us']:.1f} us), "
+                 f"real-time factor {s['latency']['realtime_factor']:.0f}x at {s['sample_hz']:g} Hz")
+    return "; ".join(parts) + f" -> {out_dir}"
