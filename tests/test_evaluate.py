@@ -7,13 +7,12 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from ur10fd.resources import conf_dir
 from hydra import compose, initialize_config_dir
 
 from ur10fd import jobs
 from ur10fd.config.schema import register_schema
 from ur10fd.learn.features import get_features
+from ur10fd.resources import conf_dir
 
 REPO = Path(__file__).resolve().parent.parent
 CONF = str(conf_dir())

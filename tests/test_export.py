@@ -13,8 +13,8 @@ import pytest
 import torch
 
 from ur10fd.io.checkpoint import load_diagnoser
-from ur10fd.io.export import ONNX_NAME, TORCHSCRIPT_NAME, export
-from ur10fd.jobs.exporting import ExportConfig
+from ur10fd.io.export import ONNX_NAME, TORCHSCRIPT_NAME
+from ur10fd.jobs.exporting import ExportConfig, export
 from ur10fd.jobs.exporting import run_export as run
 from ur10fd.learn.data import seed_dataset
 
@@ -101,7 +101,7 @@ def test_export_of_a_confident_model_with_large_logits(tmp_path, tiny_checkpoint
     """Trained nets reach logits of tens: the float32 check is relative to their size."""
     import torch
 
-    from ur10fd.io.export import export
+    from ur10fd.jobs.exporting import export
 
     ckpt = torch.load(tiny_checkpoint, weights_only=True)
     for state in (ckpt["model"]["state"], ckpt["trainer"]["best_model_state"]):

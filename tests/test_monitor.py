@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import torch
 
-from ur10fd.resources import conf_dir
 from ur10fd.io.checkpoint import load_diagnoser
 from ur10fd.io.robot_log import (
     matrix_to_rotvec,
@@ -19,7 +18,7 @@ from ur10fd.io.robot_log import (
     rotvec_to_matrix,
     simulate_log,
 )
-from ur10fd.learn.data import faulted_features
+from ur10fd.jobs.monitoring import run_monitor
 from ur10fd.learn.features import get_features
 from ur10fd.online import (
     DecisionLogic,
@@ -33,8 +32,9 @@ from ur10fd.online import (
     run_stream,
     summarise,
 )
-from ur10fd.jobs.monitoring import run_monitor
-from ur10fd.sim.faults import FaultSpec, joint_mask
+from ur10fd.resources import conf_dir
+from ur10fd.sim.faults import FaultSpec, inject, joint_mask
+from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import make_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
@@ -72,12 +72,12 @@ def batched_posteriors(diagnoser, robot, joints, spec: FaultSpec, hz: float, tra
     traj = traj or make_trajectory("linear")
     t, q = traj.sample(hz)
     mask = joint_mask(joints, robot.dof).expand(t.shape[0], robot.dof)
-    X = faulted_features(robot, get_features(diagnoser.feature), q, t, mask, spec)
+    X = get_features(diagnoser.feature)(robot.fk(inject(q, t, mask, spec)))  # the stages by hand, not the plant
     return torch.softmax(diagnoser.logits(X), -1).to(torch.float64).numpy()
 
 
 def stream(diag, robot, joints, spec, hz=200.0, params=DecisionParams(), traj=None):
-    src = ScenarioSource(traj or make_trajectory("linear"), hz, joints, spec, robot)
+    src = ScenarioSource(Plant(robot, spec), traj or make_trajectory("linear"), hz, joints)
     return src, run_stream(src, diag, DecisionLogic(diag.n_classes, params))
 
 
@@ -133,7 +133,7 @@ def test_no_look_ahead(exported_stream, robot):
     from types import SimpleNamespace
 
     def log_of(joint):
-        src = ScenarioSource(make_trajectory("linear"), 50, joint, FaultSpec(offset_deg=0.5, onset_s=1.0), robot)
+        src = ScenarioSource(Plant(robot, FaultSpec(offset_deg=0.5, onset_s=1.0)), make_trajectory("linear"), 50, joint)
         poses = torch.from_numpy(np.stack([src.step(k)[2].copy() for k in range(src.n)]))
         return SimpleNamespace(t_s=torch.from_numpy(src.t_s), q_cmd_rad=torch.from_numpy(src._q_cmd), pose=poses)
 
@@ -225,7 +225,7 @@ def test_rotvec_roundtrip():
 @pytest.mark.parametrize("delimiter", ["comma", "space"])
 def test_simulated_log_roundtrip_same_diagnosis(tmp_path, robot, exported_stream, delimiter):
     spec = FaultSpec(offset_deg=0.5, onset_s=2.0)
-    path = simulate_log(tmp_path / "run.csv", make_trajectory("linear"), 200, 3, spec, robot, delimiter=delimiter,
+    path = simulate_log(tmp_path / "run.csv", Plant(robot, spec), make_trajectory("linear"), 200, 3, delimiter=delimiter,
                         t0_s=1234.5)
     head = path.read_text().splitlines()[0]
     assert head.startswith("timestamp,target_q_0," if delimiter == "comma" else "timestamp target_q_0 ")
@@ -248,7 +248,7 @@ def test_log_offsets_and_tracker_columns(tmp_path, robot):
     tcp, base = [0.0, 0.01, 0.15, 0.0, 0.0, 0.3], [0.2, -0.1, 0.05, 0.0, 0.0, math.pi / 2]
     spec = FaultSpec(offset_deg=1.0)
     traj = make_trajectory("linear", duration_s=0.5)
-    path = simulate_log(tmp_path / "off.csv", traj, 50, 5, spec, robot, tcp_offset=tcp, base_offset=base)
+    path = simulate_log(tmp_path / "off.csv", Plant(robot, spec), traj, 50, 5, tcp_offset=tcp, base_offset=base)
     ref = read_log(tmp_path / "off.csv", {"tcp_offset": tcp, "base_offset": base}).pose
     t, q = traj.sample(50)
     from ur10fd.sim.faults import inject
@@ -272,8 +272,7 @@ def test_log_offsets_and_tracker_columns(tmp_path, robot):
 
 @pytest.fixture
 def good_log(tmp_path, robot):
-    return simulate_log(tmp_path / "good.csv", make_trajectory("linear", duration_s=0.2), 50, 3,
-                        FaultSpec(offset_deg=0.5), robot, extra_columns=False)
+    return simulate_log(tmp_path / "good.csv", Plant(robot, FaultSpec(offset_deg=0.5)), make_trajectory("linear", duration_s=0.2), 50, 3, extra_columns=False)
 
 
 def _rewrite(path: Path, line_no: int, column: str, value: str) -> Path:
@@ -339,7 +338,7 @@ def test_run_monitor_scenario_outputs(tmp_path, exported_path):
 
 def test_run_monitor_log_matches_scenario(tmp_path, exported_path, robot):
     spec = FaultSpec(offset_deg=0.5, onset_s=1.0)
-    log = simulate_log(tmp_path / "rec.txt", make_trajectory("linear", duration_s=2.0), 100, 2, spec, robot,
+    log = simulate_log(tmp_path / "rec.txt", Plant(robot, spec), make_trajectory("linear", duration_s=2.0), 100, 2,
                        delimiter="space")
     common = [f"checkpoint={exported_path}", "joint=2", "onset_s=1.0", "freq=100", "trajectory.duration_s=2.0",
               "scopes=false"]
@@ -400,7 +399,7 @@ def test_live_view_needs_a_display(tmp_path, exported_path):
 
 
 def test_log_with_a_byte_order_mark(tmp_path, robot):
-    path = simulate_log(tmp_path / "bom.csv", make_trajectory("linear"), 50, 2, FaultSpec(offset_deg=0.5), robot)
+    path = simulate_log(tmp_path / "bom.csv", Plant(robot, FaultSpec(offset_deg=0.5)), make_trajectory("linear"), 50, 2)
     plain = read_log(path)
     path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
     assert torch.equal(read_log(path).pose, plain.pose)

@@ -17,6 +17,7 @@ from ur10fd.learn.features import pose_rpy, zyx_euler_deg
 from ur10fd.learn.models import load_exported_bpnn
 from ur10fd.learn.normalisation import MinMaxScaler
 from ur10fd.sim.faults import FaultSpec, inject, joint_mask, label_from_mask
+from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import (
     SEED_END_DEG,
     SEED_START_DEG,
@@ -198,12 +199,14 @@ def test_on_the_fly_batches_fresh_seeded_and_consistent(robot):
     traj = make_trajectory("linear")
     ds = scenario_dataset(traj, 200, FaultSpec(offset_deg=1.0))
     scaler = MinMaxScaler().fit(ds.X)
-    src = OnTheFlyBatches(traj, FaultSpec(offset_deg=1.0), scaler, batch_size=256, batches_per_epoch=2, seed=5)
+    src = OnTheFlyBatches(Plant(robot, FaultSpec(offset_deg=1.0), pose_dtype=torch.float32), traj, scaler, batch_size=256,
+                          batches_per_epoch=2, seed=5)
     b1 = list(src)
     b2 = list(src)
     assert b1[0][0].shape == (256, 6) and b1[0][0].dtype == torch.float32
     assert not torch.equal(b1[0][0], b2[0][0])  # fresh each batch
-    again = list(OnTheFlyBatches(traj, FaultSpec(offset_deg=1.0), scaler, batch_size=256, batches_per_epoch=2, seed=5))
+    again = list(OnTheFlyBatches(Plant(robot, FaultSpec(offset_deg=1.0), pose_dtype=torch.float32), traj, scaler,
+                                 batch_size=256, batches_per_epoch=2, seed=5))
     assert torch.equal(again[0][0], b1[0][0])  # seeded
     assert float(b1[0][0].min()) >= 0 and float(b1[0][0].max()) <= 1
     # a drawn sample equals the data-set pipeline at the same time and class
@@ -215,16 +218,16 @@ def test_on_the_fly_draw_matches_the_float64_pipeline(robot):
     """A drawn batch is the data-set pipeline at the drawn times and classes, to float32's precision."""
     traj, spec = make_trajectory("linear"), FaultSpec(offset_deg=0.5, amplitude_deg=0.2, disturbance_hz=3.0)
     scaler = MinMaxScaler().fit(scenario_dataset(traj, 50, spec).X)
-    src = OnTheFlyBatches(traj, spec, scaler, batch_size=64, seed=11)
+    src = OnTheFlyBatches(Plant(robot, spec, pose_dtype=torch.float32), traj, scaler, batch_size=64, seed=11)
     g_state = src.state_dict()
     U, y = src.draw(64)
     src.load_state_dict(g_state)
     y2 = torch.randint(0, 7, (64,), generator=src._g)
     t = torch.rand(64, generator=src._g, dtype=torch.float64) * traj.duration_s
     assert torch.equal(y, y2)
-    from ur10fd.learn.data import faulted_features
     from ur10fd.learn.features import get_features
+    from ur10fd.sim.faults import inject
 
     mask = torch.stack([joint_mask(int(c), 6) for c in y])
-    X64 = faulted_features(robot, get_features("pose_rpy"), traj.q_rad(t), t, mask, spec)
+    X64 = get_features("pose_rpy")(robot.fk(inject(traj.q_rad(t), t, mask, spec)))  # by hand, float64
     assert (U.double() - scaler(X64)).abs().max() < 1e-4

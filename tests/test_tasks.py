@@ -3,14 +3,13 @@
 import pytest
 import torch
 
-from ur10fd.resources import conf_dir
-
 from ur10fd.config.schema import TrainConfig
 from ur10fd.jobs.entry import check_overrides
 from ur10fd.learn.data import FixedBatches
 from ur10fd.learn.models import build_model
 from ur10fd.learn.tasks import TASKS, FaultClass, get_task
 from ur10fd.learn.trainer import Trainer
+from ur10fd.resources import conf_dir
 from ur10fd.sim.faults import joint_mask
 
 CONF = str(conf_dir())

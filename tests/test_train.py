@@ -9,15 +9,14 @@ from pathlib import Path
 
 import pytest
 import torch
-
-from ur10fd.resources import conf_dir
 from hydra import compose, initialize_config_dir
 
 from ur10fd import jobs
-from ur10fd.io import checkpoint
 from ur10fd.config.schema import TrainConfig, register_schema, validate
+from ur10fd.io import checkpoint
 from ur10fd.jobs.entry import check_overrides
 from ur10fd.learn.optim import TrainGDX
+from ur10fd.resources import conf_dir
 
 REPO = Path(__file__).resolve().parent.parent
 CONF = str(conf_dir())

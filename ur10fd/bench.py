@@ -157,18 +157,19 @@ def bench_fk(robot, batches: Sequence[int], repeats_for: Callable[[int], int], p
 # Shared fixtures: the study's scenario at 200 Hz, a fitted scaler, the study's network shape
 # --------------------------------------------------------------------------------------------
 def _scenario(sample_hz: float = 200.0):
-    from ur10fd.learn.data import default_robot, scenario_dataset, stratified_split
+    from ur10fd.learn.data import default_robot, plant_dataset, stratified_split
     from ur10fd.learn.normalisation import MinMaxScaler
-    from ur10fd.sim.faults import FaultSpec
+    from ur10fd.sim.faults import Offset
+    from ur10fd.sim.plant import Plant
     from ur10fd.sim.trajectory import make_trajectory
 
     robot = default_robot()
     traj = make_trajectory("linear")
-    spec = FaultSpec("offset", 0.5, 0.0, 1.0, 0.0)
-    ds = scenario_dataset(traj, sample_hz, spec, robot)
+    fault = Offset(0.5)
+    ds = plant_dataset(Plant(robot, fault), traj, sample_hz)
     tr, va, te = stratified_split(ds.y, seed=0)
     scaler = MinMaxScaler(feature_names=ds.feature_names).fit(ds.X[tr])
-    return robot, traj, spec, ds, (tr, va, te), scaler
+    return robot, traj, fault, ds, (tr, va, te), scaler
 
 
 def _model(seed: int = 0):
@@ -183,9 +184,11 @@ def _model(seed: int = 0):
 # --------------------------------------------------------------------------------------------
 def bench_generation(batch_size: int, repeats: int) -> dict:
     from ur10fd.learn.data import OnTheFlyBatches
+    from ur10fd.sim.plant import Plant
 
-    robot, traj, spec, _, _, scaler = _scenario()
-    source = OnTheFlyBatches(traj, spec, scaler, robot, batch_size=batch_size, batches_per_epoch=1, seed=1)
+    robot, traj, fault, _, _, scaler = _scenario()
+    source = OnTheFlyBatches(Plant(robot, fault, pose_dtype=torch.float32), traj, scaler, batch_size=batch_size,
+                             batches_per_epoch=1, seed=1)
     model = _model()
     opt = build_optimizer("adam", model.parameters(), lr=0.01)  # the trainer's own (fused) Adam
     loss_fn = torch.nn.CrossEntropyLoss()
@@ -266,14 +269,14 @@ def bench_trainer(epochs: int, repeats: int, batch_size: int = 256) -> dict:
 def bench_online(samples: int, warmup: int = 200) -> dict:
     """The monitor's own loop (``ur10fd.online.run_stream``): the study's exported network's
     architecture (a 6-13-13-7 bpnn), a joint-3 fault at 200 Hz, one sample per step; latency from
-    the sample's input to its decision, end to end (kinematics of the faulted joints included)
-    and diagnosis alone (pose -> features -> scaler -> network -> posteriors -> decision)."""
+    the sample's input to its decision, end to end (the source's step included) and diagnosis alone (pose -> features -> scaler -> network -> posteriors -> decision)."""
     import math as _m
 
     from ur10fd.io.checkpoint import Diagnoser
     from ur10fd.online import DecisionLogic, SampleDiagnoser, ScenarioSource, run_stream
+    from ur10fd.sim.plant import Plant
 
-    robot, traj, spec, _, _, scaler = _scenario()
+    robot, traj, fault, _, _, scaler = _scenario()
     model = _model().eval()
     diag = SampleDiagnoser(Diagnoser(model, scaler, "pose_rpy", [f"c{k}" for k in range(7)], None, "bench", "bench"))
     # a trajectory long enough for warm-up + samples at 200 Hz
@@ -281,7 +284,7 @@ def bench_online(samples: int, warmup: int = 200) -> dict:
 
     duration = (samples + warmup) / 200.0
     long_traj = make_trajectory("linear", duration_s=duration)
-    source = ScenarioSource(long_traj, 200.0, 3, spec, robot)
+    source = ScenarioSource(Plant(robot, fault), long_traj, 200.0, 3)
     tr = run_stream(source, diag, DecisionLogic(7))
     e2e = (tr.latency_ns[warmup:] / 1e3).tolist()
     dia = (tr.diagnosis_ns[warmup:] / 1e3).tolist()
@@ -290,7 +293,8 @@ def bench_online(samples: int, warmup: int = 200) -> dict:
            "p50_us": _median(e2e), "p90_us": _percentile(e2e, 90), "p99_us": _percentile(e2e, 99),
            "diagnosis_p50_us": _median(dia), "diagnosis_p99_us": _percentile(dia, 99),
            "note": "ur10fd.online.run_stream, one sample per step at 200 Hz, bpnn 6-13-13-7; end to end = "
-                   "forward kinematics of the faulted joints + diagnosis + decision"}
+                   "the plant's sample handed out + diagnosis + decision (the simulated arm's FK is the plant's, "
+                   "computed once before the loop)"}
     _say(f"online: p50 {out['p50_us']:.1f} us, p99 {out['p99_us']:.1f} us per sample "
          f"(diagnosis alone p99 {out['diagnosis_p99_us']:.1f} us)")
     return out

@@ -11,9 +11,8 @@ from typing import Any, List, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
-from ur10fd.io.checkpoint import resolve_checkpoint
-
 from ur10fd.config.schema import DisturbanceConfig, TrajectoryConfig
+from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.online import (
     DecisionParams,  # the decision node's schema is the decision logic's own parameters
 )

@@ -17,11 +17,12 @@ from __future__ import annotations
 import json
 import warnings
 from pathlib import Path
+from typing import Optional
 
 import torch
 from torch import nn
 
-from ur10fd.io.checkpoint import Diagnoser, load_diagnoser
+from ur10fd.io.checkpoint import Diagnoser
 
 TORCHSCRIPT_NAME = "diagnoser.torchscript.pt"
 ONNX_NAME = "diagnoser.onnx"
@@ -48,34 +49,15 @@ class DeployedDiagnoser(nn.Module):
         return logits, torch.softmax(logits, dim=-1)
 
 
-def check_set(diagnoser: Diagnoser) -> torch.Tensor:
-    """The raw features to compare on: the scenario the checkpoint was trained on (every class),
-    or the study's 200 Hz / 0.5 deg data set for the exported network; (M, F) float64."""
-    from ur10fd.learn.data import scenario_dataset
-    from ur10fd.sim.faults import FaultSpec
-    from ur10fd.sim.trajectory import make_trajectory
-
-    cfg = diagnoser.config or {}
-    tr = cfg.get("trajectory", {})
-    traj = make_trajectory(tr.get("kind", "linear"), **{k: v for k, v in tr.items() if k != "kind"})
-    dist = cfg.get("disturbance", {})
-    spec = FaultSpec("offset", cfg.get("fault_deg", 0.5), dist.get("amplitude_deg", 0.0), dist.get("freq_hz", 1.0))
-    ds = scenario_dataset(traj, cfg.get("freq", 200.0), spec, feature=diagnoser.feature)
-    # a few samples outside the training bounds too: the clip must be in the graph
-    g = torch.Generator().manual_seed(0)
-    span = ds.X.max(0).values - ds.X.min(0).values
-    wide = ds.X[:64] + (torch.rand(64, ds.X.shape[1], generator=g, dtype=torch.float64) - 0.5) * 4 * span
-    return torch.cat((ds.X, wide))
-
-
 def max_diff(a: torch.Tensor, b: torch.Tensor) -> float:
     return float((a.to(torch.float64) - b.to(torch.float64)).abs().max())
 
 
-def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: bool = True) -> dict:
-    """Write the TorchScript and ONNX files of ``checkpoint`` (a ``.pt`` or the exported JSON)
-    into ``out_dir``; returns the content of ``export.json``."""
-    diagnoser = load_diagnoser(checkpoint)
+def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, source: str = "",
+                 check_features: Optional[torch.Tensor] = None) -> dict:
+    """Write the TorchScript and ONNX files of ``diagnoser`` into ``out_dir``, checked on
+    ``check_features`` (raw features (M, F); None: not checked); returns the content of
+    ``export.json``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     module = DeployedDiagnoser(diagnoser).eval()
@@ -97,24 +79,23 @@ def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: 
                               dynamic_axes={"features": {0: "batch"}, "logits": {0: "batch"},
                                             "posteriors": {0: "batch"}})
     info = {
-        "source": str(checkpoint), "kind": diagnoser.kind, "feature": diagnoser.feature,
+        "source": source or diagnoser.source, "kind": diagnoser.kind, "feature": diagnoser.feature,
         "feature_names": list(diagnoser.scaler.feature_names) or None, "class_names": diagnoser.class_names,
         "input": {"name": "features", "shape": ["batch", F], "dtype": "float64", "units": "feature units (raw)"},
         "outputs": {"logits": str(module.dtype).replace("torch.", ""), "posteriors": str(module.dtype).replace("torch.", "")},
         "torchscript": str(ts_path), "onnx": str(onnx_path), "opset": int(opset),
         "scaler": {"xmin": diagnoser.scaler.xmin.tolist(), "xmax": diagnoser.scaler.xmax.tolist(), "clip": diagnoser.scaler.clip},
     }
-    if check:
-        info["check"] = verify(diagnoser, ts_path, onnx_path)
+    if check_features is not None:
+        info["check"] = verify(diagnoser, ts_path, onnx_path, check_features)
     (out_dir / "export.json").write_text(json.dumps(info, indent=2))
     return info
 
 
-def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path) -> dict:
-    """Largest differences of the exported files' outputs from the checkpoint's, on
-    :func:`check_set`; raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32), relative
+def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor) -> dict:
+    """Largest differences of the exported files' outputs from the checkpoint's, on the raw
+    features ``X`` (M, F); raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32), relative
     to the size of the logits (a trained net's logits reach tens; float32 keeps ~7 digits)."""
-    X = check_set(diagnoser)
     ref_logits = diagnoser.logits(X)
     ref_post = torch.softmax(ref_logits, -1)
     dtype = ref_logits.dtype

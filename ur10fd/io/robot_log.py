@@ -31,8 +31,8 @@ from typing import Sequence
 
 import torch
 
-from ur10fd.sim.faults import FaultSpec, inject, joint_mask
-from ur10fd.sim.kinematics import Robot
+from ur10fd.sim.faults import joint_mask
+from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import Trajectory
 
 DELIMITERS = {"comma": ",", "space": " "}
@@ -217,14 +217,13 @@ def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
 # --------------------------------------------------------------------------------------------
 # Simulating
 # --------------------------------------------------------------------------------------------
-def simulate_log(path: str | Path, trajectory: Trajectory, sample_hz: float, joints, spec: FaultSpec,
-                 robot: Robot, delimiter: str = "comma", t0_s: float = 0.0,
+def simulate_log(path: str | Path, plant: Plant, trajectory: Trajectory, sample_hz: float, joints, delimiter: str = "comma", t0_s: float = 0.0,
                  tcp_offset: Sequence[float] = (0.0,) * 6, base_offset: Sequence[float] = (0.0,) * 6,
                  extra_columns: bool = True) -> Path:
-    """Write the log a UR10 would record for a scenario: ``timestamp`` (``t0_s`` + the study's
+    """Write the log a UR arm would record for a scenario: ``timestamp`` (``t0_s`` + the study's
     sample times), ``target_q`` (commanded), ``actual_q`` (faulted), ``actual_TCP_pose`` (the
-    pose of the faulted joints by ``robot.fk``, as a pose vector, through the given TCP and base
-    offsets, so that :func:`read_log` with the same offsets gives back ``robot.fk``).
+    plant's measured pose, as a pose vector, through the given TCP and base offsets, so that
+    :func:`read_log` with the same offsets gives back the plant's pose).
 
     ``delimiter``: ``comma`` (ur_rtde) or ``space`` (UR's RTDE client). Numbers are written with
     17 significant digits, so a round trip is exact to the last bit of the text.
@@ -233,15 +232,13 @@ def simulate_log(path: str | Path, trajectory: Trajectory, sample_hz: float, joi
         raise ValueError(f"delimiter={delimiter!r} is not allowed: must be one of {', '.join(DELIMITERS)}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    t, q_cmd = trajectory.sample(sample_hz)
-    mask = joint_mask(joints, robot.dof)
-    q_act = inject(q_cmd, t, mask.expand_as(q_cmd), spec)
-    T = robot.fk(q_act)
+    s = plant.along(trajectory, sample_hz, joint_mask(joints, plant.dof)[None], torch.Generator().manual_seed(0))
+    t, q_cmd, q_act, T = s.t_s, s.q_cmd_rad, s.q_true_rad, s.pose.to(torch.float64)
     B = pose_vector_to_matrix(torch.tensor(list(base_offset), dtype=torch.float64))
     tool = pose_vector_to_matrix(torch.tensor(list(tcp_offset), dtype=torch.float64))
     T_log = _invert(B) @ T @ tool
     pose = torch.cat((T_log[:, :3, 3], matrix_to_rotvec(T_log[:, :3, :3])), -1)
-    dof = robot.dof
+    dof = plant.dof
     cols = (["timestamp"] + [f"target_q_{j}" for j in range(dof)] + [f"actual_q_{j}" for j in range(dof)]
             + [f"actual_TCP_pose_{j}" for j in range(6)])
     if extra_columns:  # what a typical recording also holds; the reader ignores them

@@ -10,12 +10,12 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
+from ur10fd.config.build import build_scenario
 from ur10fd.config.schema import TrainConfig, to_plain, validate
 from ur10fd.io import plots
 from ur10fd.io.jsonio import write_json
-from ur10fd.jobs.scenario import build_scenario
 from ur10fd.jobs.training import _per_class_auc
-from ur10fd.learn.data import scenario_dataset, stratified_split
+from ur10fd.learn.data import plant_dataset, stratified_split
 from ur10fd.learn.metrics import roc_curves
 from ur10fd.learn.tasks import get_task
 from ur10fd.sim.kinematics import load_robot
@@ -69,9 +69,10 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
     scen = scenario_config(cfg, diag.config)
     scen.resume = None  # the run it came from may have resumed from a file that has moved since
     validate(scen)
-    robot, traj, spec = build_scenario(scen)
+    sc = build_scenario(scen)
+    robot = sc.robot
     check_servable(diag, scen, robot)
-    ds = scenario_dataset(traj, scen.freq, spec, robot, scen.features)
+    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, scen.features, seed=scen.seed)
     if cfg.split == "test":
         if diag.config is None:
             raise ValueError("split=test needs a ur10fd checkpoint (the exported network has no recorded split); use split=all")

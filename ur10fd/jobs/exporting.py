@@ -6,8 +6,37 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
-from ur10fd.io.checkpoint import resolve_checkpoint
-from ur10fd.io.export import export
+import torch
+
+from ur10fd.io.checkpoint import Diagnoser, load_diagnoser, resolve_checkpoint
+from ur10fd.io.export import write_export
+
+
+def check_set(diagnoser: Diagnoser) -> torch.Tensor:
+    """The raw features to compare the files on: the scenario the checkpoint was trained on (every
+    class), or the study's 200 Hz / 0.5 deg data set for the exported network, plus 64 samples far
+    outside the training bounds (the clip must be in the graph); (M, F) float64."""
+    from omegaconf import OmegaConf
+
+    from ur10fd.config.build import build_scenario
+    from ur10fd.config.schema import TrainConfig
+    from ur10fd.learn.data import plant_dataset
+
+    cfg = OmegaConf.merge(OmegaConf.structured(TrainConfig), diagnoser.config or {})
+    sc = build_scenario(cfg)
+    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, diagnoser.feature)
+    g = torch.Generator().manual_seed(0)
+    span = ds.X.max(0).values - ds.X.min(0).values
+    wide = ds.X[:64] + (torch.rand(64, ds.X.shape[1], generator=g, dtype=torch.float64) - 0.5) * 4 * span
+    return torch.cat((ds.X, wide))
+
+
+def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: bool = True) -> dict:
+    """TorchScript and ONNX files of ``checkpoint`` (a ``.pt``, the exported JSON or a shipped
+    model's name) in ``out_dir``, checked against it on :func:`check_set` unless ``check=False``;
+    returns the content of ``export.json``."""
+    diagnoser = load_diagnoser(checkpoint)
+    return write_export(diagnoser, out_dir, opset, str(checkpoint), check_set(diagnoser) if check else None)
 
 
 @dataclass

@@ -6,21 +6,19 @@ from pathlib import Path
 
 import torch
 
-from ur10fd.io.checkpoint import Diagnoser, load_diagnoser
+from ur10fd.config.build import Scenario, build_scenario
+from ur10fd.io.checkpoint import load_diagnoser
 from ur10fd.online.decision import DecisionLogic, DecisionParams
 from ur10fd.online.sample import SampleDiagnoser
 from ur10fd.online.sources import PoseLogSource, ScenarioSource
 from ur10fd.online.stream import run_stream, summarise
 from ur10fd.online.views import LiveView, scopes_figure, write_trace_csv
-from ur10fd.sim.kinematics import Robot
 
 
-# --------------------------------------------------------------------------------------------
-# The monitor job
-# --------------------------------------------------------------------------------------------
-def build_source(cfg, diagnoser: Diagnoser, robot: Robot):
-    """A :class:`ScenarioSource` from the scenario keys, or a :class:`PoseLogSource` if ``log`` is
-    set. Returns (source, onset_s, sample_hz)."""
+def build_source(cfg, sc: Scenario):
+    """A :class:`ScenarioSource` of the scenario, or a :class:`PoseLogSource` if ``log`` is set.
+    Returns (source, onset_s, sample_hz)."""
+    robot = sc.robot
     if cfg.log:
         from ur10fd.io.robot_log import read_log
 
@@ -29,10 +27,7 @@ def build_source(cfg, diagnoser: Diagnoser, robot: Robot):
         src = PoseLogSource(rec, robot, truth, cfg.onset_s)
         hz = rec.sample_hz
         return src, (cfg.onset_s if cfg.recording.labelled else None), hz
-    from ur10fd.jobs.scenario import scenario_motion_and_fault
-
-    traj, spec = scenario_motion_and_fault(cfg, cfg.onset_s)
-    return ScenarioSource(traj, cfg.freq, _joints(cfg.joint), spec, robot), cfg.onset_s, float(cfg.freq)
+    return ScenarioSource(sc.plant(), sc.trajectory, sc.sample_hz, _joints(cfg.joint)), cfg.onset_s, sc.sample_hz
 
 
 def _joints(joint):
@@ -46,7 +41,6 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     ``out_dir``. Returns the summary."""
     from ur10fd.config.monitor import validate
     from ur10fd.io.jsonio import write_json
-    from ur10fd.sim.kinematics import load_robot
 
     validate(cfg)
     out_dir = Path(out_dir)
@@ -55,12 +49,13 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     diagnoser = load_diagnoser(cfg.checkpoint)
-    robot = load_robot(cfg.urdf)
+    sc = build_scenario(cfg, cfg.onset_s)
+    robot = sc.robot
     if robot.dof != diagnoser.robot_dof:
         raise ValueError(f"urdf={cfg.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was trained "
                          f"for {diagnoser.robot_dof}")
     diag = SampleDiagnoser(diagnoser, fast=cfg.fast)
-    source, onset, hz = build_source(cfg, diagnoser, robot)
+    source, onset, hz = build_source(cfg, sc)
     params = DecisionParams.from_config(cfg.decision)
     logic = DecisionLogic(diag.n_classes, params)
     live = LiveView((source.dof, diag.n_features, diag.n_classes), cfg.live_every) if cfg.live else None

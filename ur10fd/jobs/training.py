@@ -18,15 +18,15 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
+from ur10fd.config.build import build_scenario
 from ur10fd.config.schema import TrainConfig, to_plain, validate
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.io.tensorboard import TensorBoardRun
-from ur10fd.jobs.scenario import build_scenario
 from ur10fd.learn.data import (
     FixedBatches,
     OnTheFlyBatches,
-    scenario_dataset,
+    plant_dataset,
     stratified_split,
 )
 from ur10fd.learn.features import get_features
@@ -88,10 +88,11 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
         torch.set_num_threads(cfg.trainer.threads)
     torch.manual_seed(cfg.seed)
 
-    robot, traj, spec = build_scenario(cfg)
+    sc = build_scenario(cfg)
+    robot = sc.robot
     feats = get_features(cfg.features)
     task = get_task(cfg.task)
-    ds = scenario_dataset(traj, cfg.freq, spec, robot, cfg.features)
+    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, cfg.features, seed=cfg.seed)
     tr, va, te = stratified_split(ds.y, cfg.data.train_fraction, cfg.data.val_fraction, seed=cfg.seed)
     for part, idx in (("train", tr), ("validation", va), ("test", te)):
         if len(torch.unique(ds.y[idx])) < len(torch.unique(ds.y)):
@@ -107,7 +108,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     if cfg.data.source == "fixed":
         source = FixedBatches(U[tr], Y[tr], n_classes, batch_size=batch_size, seed=cfg.seed + 1)
     else:
-        source = OnTheFlyBatches(traj, spec, scaler, robot, cfg.features, batch_size or 1024,
+        source = OnTheFlyBatches(sc.plant(torch.float32), sc.trajectory, scaler, cfg.features, batch_size or 1024,
                                  cfg.data.batches_per_epoch, seed=cfg.seed + 1, task=task)
 
     model_kwargs = {k: v for k, v in to_plain(cfg.model).items() if k != "name"}

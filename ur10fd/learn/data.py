@@ -1,4 +1,4 @@
-"""Data sets and batch sources: trajectory -> fault injection -> kinematics -> features.
+"""Data sets and batch sources: the plant's samples -> features, with labels and masks.
 
 - :func:`scenario_dataset` / :func:`seed_dataset`: the study's protocol, every class the whole
   sampled trajectory once, in class then time order.
@@ -16,10 +16,12 @@ from typing import Iterator, Optional, Sequence
 import torch
 
 from ur10fd import _checks
-from ur10fd.learn.features import FeatureKind, get_features
+from ur10fd.learn.features import get_features
 from ur10fd.learn.normalisation import MinMaxScaler
-from ur10fd.sim.faults import FaultSpec, inject, joint_mask
+from ur10fd.sim.faults import Fault, Offset, joint_mask
 from ur10fd.sim.kinematics import Robot, load_robot
+from ur10fd.sim.measurement import Measurement
+from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import Trajectory, make_trajectory, matlab_round
 
 _DEFAULT_ROBOT: Optional[Robot] = None
@@ -60,43 +62,34 @@ class DataSet:
                        self.class_names, None if self.mask is None else self.mask[idx])
 
 
-def faulted_features(robot: Robot, features: FeatureKind, q_cmd_rad: torch.Tensor, t_s: torch.Tensor,
-                     mask: torch.Tensor, spec: FaultSpec) -> torch.Tensor:
-    """The pipeline's core, batched: q_cmd_rad (..., dof), t_s (...), mask (..., dof) -> features
-    (..., F) of the faulted pose."""
-    lead = q_cmd_rad.shape[:-1]
-    q_act = inject(q_cmd_rad, t_s, mask, spec)
-    pose = robot.fk(q_act.reshape(-1, robot.dof))
-    nominal = robot.fk(q_cmd_rad.reshape(-1, robot.dof)) if features.needs_nominal else None
-    return features(pose, nominal).reshape(*lead, features.dim)
-
-
-def scenario_dataset(trajectory: Trajectory, sample_hz: float, spec: FaultSpec, robot: Optional[Robot] = None,
-                     feature: str = "pose_rpy", classes: Optional[Sequence[int]] = None) -> DataSet:
+def plant_dataset(plant: Plant, trajectory: Trajectory, sample_hz: float, feature: str = "pose_rpy",
+                  classes: Optional[Sequence[int]] = None, seed: int = 0) -> DataSet:
     """Every class (0 = no fault, j = joint j faulty) over the whole trajectory sampled at
-    ``sample_hz``; rows ordered by class, then time."""
-    robot = robot or default_robot()
+    ``sample_hz``, through the plant, then the features; rows ordered by class, then time.
+    ``seed`` seeds the measurement's randomness (none for ``exact``)."""
     feats = get_features(feature)
-    if trajectory.dof != robot.dof:
-        raise ValueError(f"trajectory has {trajectory.dof} joints but robot {robot.name!r} has {robot.dof}")
-    classes = list(range(robot.dof + 1)) if classes is None else [int(c) for c in classes]
-    t, q = trajectory.sample(sample_hz)  # (T,), (T, dof)
-    masks = torch.stack([joint_mask(c, robot.dof) for c in classes])  # (C, dof)
-    C, T = len(classes), t.shape[0]
-    qc = q.expand(C, T, robot.dof)
-    tc = t.expand(C, T)
-    X = faulted_features(robot, feats, qc, tc, masks[:, None, :].expand(C, T, robot.dof), spec)
+    classes = list(range(plant.dof + 1)) if classes is None else [int(c) for c in classes]
+    masks = torch.stack([joint_mask(c, plant.dof) for c in classes])  # (C, dof)
+    s = plant.along(trajectory, sample_hz, masks, torch.Generator().manual_seed(int(seed)))
+    T = len(s) // len(classes)
     y = torch.tensor(classes, dtype=torch.int64).repeat_interleave(T)
-    return DataSet(X.reshape(C * T, -1), y, tc.reshape(-1).clone(), qc.reshape(C * T, -1).clone(), feats.names,
-                   class_names(robot.dof), masks.repeat_interleave(T, dim=0))
+    return DataSet(feats.compute(s.q_cmd_rad, s.pose, plant.robot), y, s.t_s, s.q_cmd_rad, feats.names,
+                   class_names(plant.dof), s.mask)
+
+
+def scenario_dataset(trajectory: Trajectory, sample_hz: float, fault: Fault, robot: Optional[Robot] = None,
+                     feature: str = "pose_rpy", classes: Optional[Sequence[int]] = None,
+                     measurement: Optional[Measurement] = None, seed: int = 0) -> DataSet:
+    """:func:`plant_dataset` of ``Plant(robot, fault, measurement)`` (default robot: the UR10)."""
+    plant = Plant(robot or default_robot(), fault, measurement)
+    return plant_dataset(plant, trajectory, sample_hz, feature, classes, seed)
 
 
 def seed_dataset(sample_hz: float = 200, offset_deg: float = 0.5, amplitude_deg: float = 0.0,
                  disturbance_hz: float = 1.0) -> tuple[torch.Tensor, torch.Tensor]:
     """The study's data set on its path: X float64 (7N, 6) ``[x, y, z mm, roll, pitch, yaw deg]``,
     y int64 (7N,), classes 0..6 in order, each the whole trajectory in time order."""
-    spec = FaultSpec("offset", offset_deg, amplitude_deg, disturbance_hz, 0.0)
-    ds = scenario_dataset(make_trajectory("linear"), sample_hz, spec)
+    ds = scenario_dataset(make_trajectory("linear"), sample_hz, Offset(offset_deg, amplitude_deg, disturbance_hz))
     return ds.X, ds.y
 
 
@@ -164,36 +157,26 @@ class FixedBatches(BatchSource):
 
 
 class OnTheFlyBatches(BatchSource):
-    """Fresh faulted poses every batch: uniform class labels, uniform continuous sample times on
-    the trajectory, the same fault / kinematics / feature stages, then the fitted scaler.
+    """Fresh faulted poses every batch: :meth:`Plant.draw` (uniform classes, uniform continuous
+    times on the trajectory), the features, then the fitted scaler. Give the plant
+    ``pose_dtype=torch.float32`` for the cheap generator (see :class:`Plant`)."""
 
-    The commanded and faulted joint angles are computed in float64; kinematics and features run
-    in ``dtype`` (float32 by default: its FK error, about 1e-3 mm, is a thousandth of what a
-    0.1 deg fault moves the tool, and it makes generation a quarter cheaper)."""
-
-    def __init__(self, trajectory: Trajectory, spec: FaultSpec, scaler: MinMaxScaler, robot: Optional[Robot] = None,
-                 feature: str = "pose_rpy", batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0,
-                 dtype: torch.dtype = torch.float32, task=None):
-        self.robot = robot or default_robot()
-        self.trajectory, self.spec, self.scaler = trajectory, spec, scaler
+    def __init__(self, plant: Plant, trajectory: Trajectory, scaler: MinMaxScaler, feature: str = "pose_rpy",
+                 batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0, task=None):
+        self.plant, self.trajectory, self.scaler = plant, trajectory, scaler
         self.features = get_features(feature)
         self.batch_size = int(_checks.positive("batch_size", batch_size))
         self.batches_per_epoch = int(_checks.positive("batches_per_epoch", batches_per_epoch))
-        self.n_features, self.n_classes = self.features.dim, self.robot.dof + 1
-        self.dtype, self.task = dtype, task
+        self.n_features, self.n_classes = self.features.dim, plant.dof + 1
+        self.task = task
         self._g = torch.Generator().manual_seed(int(seed))
 
     def draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
         """n fresh samples: (scaled features float32 (n, F), targets: the task's, or the class
         labels int64 (n,) without one)."""
-        y = torch.randint(0, self.n_classes, (n,), generator=self._g)
-        t = torch.rand(n, generator=self._g, dtype=torch.float64) * self.trajectory.duration_s
-        mask = torch.nn.functional.one_hot(y, self.n_classes)[:, 1:].bool()  # class j -> joint j
-        q_cmd = self.trajectory.q_rad(t)
-        q_act = inject(q_cmd, t, mask, self.spec).to(self.dtype)
-        nominal = self.robot.fk(q_cmd.to(self.dtype)) if self.features.needs_nominal else None
-        X = self.features(self.robot.fk(q_act), nominal)
-        return self.scaler(X).to(torch.float32), (y if self.task is None else self.task.targets(mask))
+        s = self.plant.draw(self.trajectory, n, self._g)
+        X = self.features.compute(s.q_cmd_rad, s.pose, self.plant.robot)
+        return self.scaler(X).to(torch.float32), (s.label if self.task is None else self.task.targets(s.mask))
 
     def __iter__(self):
         for _ in range(self.batches_per_epoch):

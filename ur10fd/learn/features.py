@@ -35,6 +35,14 @@ class FeatureKind:
             raise ValueError(f"feature kind {self.name!r} needs the nominal pose of the commanded joints")
         return self.fn(pose, nominal)
 
+    def compute(self, q_cmd_rad: torch.Tensor, pose: torch.Tensor, robot=None) -> torch.Tensor:
+        """Features of the plant's output: q_cmd_rad (N, dof), pose (N, 4, 4) -> (N, F) in pose's
+        dtype; the nominal pose (FK of the commanded joints, by ``robot``) only where needed."""
+        if self.needs_nominal and robot is None:
+            raise ValueError(f"feature kind {self.name!r} needs the robot for the nominal pose of the commanded joints")
+        nominal = robot.fk(q_cmd_rad.to(pose.dtype)) if self.needs_nominal else None
+        return self(pose, nominal)
+
 
 def register_feature(name: str, names: tuple[str, ...], needs_nominal: bool = False):
     def deco(fn):

@@ -21,10 +21,23 @@ look-ahead, and adds the decision logic an operator can trust:
 
 """
 
-from ur10fd.online.decision import NO_FAULT, SEVERAL, SMOOTHINGS, DecisionLogic, DecisionParams
+from ur10fd.online.decision import (
+           NO_FAULT,
+           SEVERAL,
+           SMOOTHINGS,
+           DecisionLogic,
+           DecisionParams,
+)
 from ur10fd.online.sample import SampleDiagnoser, SampleKinematics
 from ur10fd.online.sources import PoseLogSource, ScenarioSource, truth_labels
-from ur10fd.online.stream import Trace, alarm_events, detection, latency_stats, run_stream, summarise
+from ur10fd.online.stream import (
+           Trace,
+           alarm_events,
+           detection,
+           latency_stats,
+           run_stream,
+           summarise,
+)
 from ur10fd.online.views import LiveView, read_trace_csv, scopes_figure, write_trace_csv
 
 __all__ = ["NO_FAULT", "SEVERAL", "SMOOTHINGS", "DecisionLogic", "DecisionParams", "SampleDiagnoser",

@@ -9,9 +9,10 @@ import torch
 
 from ur10fd.online.decision import SEVERAL
 from ur10fd.online.sample import SampleKinematics
-from ur10fd.sim.faults import FaultSpec, inject, joint_mask
+from ur10fd.sim.faults import joint_mask
 from ur10fd.sim.kinematics import Robot
-from ur10fd.sim.trajectory import Trajectory, sample_times
+from ur10fd.sim.plant import Plant
+from ur10fd.sim.trajectory import Trajectory
 
 
 # --------------------------------------------------------------------------------------------
@@ -26,40 +27,35 @@ def truth_labels(mask: torch.Tensor, t_s: np.ndarray, onset_s: float) -> np.ndar
 
 
 class ScenarioSource:
-    """The study's simulated arm: at sample k, the commanded joints of the trajectory at t_k, the
-    fault injected (``ur10fd.sim.faults.inject``) and the measured pose by forward kinematics of the
-    faulted joints. ``t_s`` is the study's clock (``sample_times``).
+    """The study's simulated arm: sample k is the plant's output at t_k of the study's clock
+    (``sample_times``): the commanded joints and the measured pose of the faulted arm.
 
-    The joint signals are the plant's input, independent of the diagnosis, so they are generated
-    once by the batched trajectory and fault stages (as Simulink's source blocks generate theirs);
-    the kinematics runs per sample inside the loop, and the diagnosis at sample k sees nothing
-    after k."""
+    The arm's signals do not depend on the diagnosis, so the plant produces them once, batched (as
+    Simulink's source blocks generate theirs); the loop hands them out one sample at a time, and
+    the diagnosis at sample k sees nothing after k."""
 
-    def __init__(self, trajectory: Trajectory, sample_hz: float, joints, spec: FaultSpec, robot: Robot,
+    def __init__(self, plant: Plant, trajectory: Trajectory, sample_hz: float, joints,
                  kinematics: Optional[SampleKinematics] = None):
-        if trajectory.dof != robot.dof:
-            raise ValueError(f"trajectory has {trajectory.dof} joints but robot {robot.name!r} has {robot.dof}")
-        self.trajectory, self.spec, self.robot = trajectory, spec, robot
-        self.mask = joint_mask(joints, robot.dof)
-        t = sample_times(trajectory.duration_s, sample_hz)
-        self.t_s = t.numpy()
+        self.plant, self.robot = plant, plant.robot
+        self.mask = joint_mask(joints, plant.dof)
+        s = plant.along(trajectory, sample_hz, self.mask[None], torch.Generator().manual_seed(0))
+        self.t_s = s.t_s.numpy()
         self.n = self.t_s.shape[0]
-        self.dof = robot.dof
-        self.kin = kinematics or SampleKinematics(robot)
-        q_cmd = trajectory.q_rad(t)
-        self._q_cmd = np.ascontiguousarray(q_cmd.numpy())
-        self._q_act = np.ascontiguousarray(inject(q_cmd, t, self.mask[None], spec).numpy())
+        self.dof = plant.dof
+        self.kin = kinematics or SampleKinematics(self.robot)
+        self._q_cmd = np.ascontiguousarray(s.q_cmd_rad.numpy())
+        self._pose = np.ascontiguousarray(s.pose.to(torch.float64).numpy())
         self.needs_nominal = False
 
     def truth(self) -> np.ndarray:
         """(N,) label per sample: 0 before the onset, the faulty joint after (-1 if several)."""
-        return truth_labels(self.mask, self.t_s, self.spec.onset_s)
+        return truth_labels(self.mask, self.t_s, self.plant.fault.onset_s)
 
     def step(self, k: int):
         """Sample k: (t_s, commanded joints (dof,) rad, measured pose (4, 4), nominal pose or None)."""
         q_cmd = self._q_cmd[k]
         nominal = self.kin(q_cmd).copy() if self.needs_nominal else None
-        return self.t_s[k], q_cmd, self.kin(self._q_act[k]), nominal
+        return self.t_s[k], q_cmd, self._pose[k], nominal
 
 
 class PoseLogSource:

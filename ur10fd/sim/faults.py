@@ -1,6 +1,6 @@
 """Fault-injection stage: commanded joint angles -> actual (faulted) joint angles.
 
-A fault kind is a registered function ``delta_deg(t_s, spec) -> (..., T)``, the angle error in
+A fault kind is a registered :class:`Fault` whose ``delta_deg(t_s)`` is the angle error in
 degrees added to every faulty joint at times ``t_s``. ``offset`` is the study's fault: a constant
 offset plus an optional ``A sin(2 pi f t)`` disturbance, from ``onset_s`` on. Drift and
 intermittent faults are further kinds.
@@ -23,34 +23,61 @@ from ur10fd.registry import Registry
 FAULT_KINDS: Registry = Registry("fault kind")
 
 
-@dataclass(frozen=True)
-class FaultSpec:
-    """What goes wrong on the faulty joint(s): ``offset_deg`` constant error, ``amplitude_deg`` and
-    ``disturbance_hz`` of the sinusoidal disturbance, from ``onset_s`` on."""
+class Fault:
+    """Base of a fault kind: ``delta_deg(t_s)`` is the angle error (degrees, t_s's shape, float64)
+    added to every faulty joint; it is zero before ``onset_s``."""
 
-    kind: str = "offset"
+    onset_s: float = 0.0
+
+    def delta_deg(self, t_s: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def active(self, t_s: torch.Tensor) -> torch.Tensor:
+        """(...) bool: the fault acts at t_s (t >= onset)."""
+        return t_s >= self.onset_s
+
+
+@FAULT_KINDS.register("offset")
+@dataclass(frozen=True)
+class Offset(Fault):
+    """The study's fault: a constant ``offset_deg`` plus an optional ``amplitude_deg``
+    ``sin(2 pi disturbance_hz t)``, from ``onset_s`` on."""
+
     offset_deg: float = 0.5
     amplitude_deg: float = 0.0
     disturbance_hz: float = 1.0
     onset_s: float = 0.0
 
     def __post_init__(self):
-        FAULT_KINDS.get(self.kind)
         _checks.finite("offset_deg", self.offset_deg)
         _checks.non_negative("amplitude_deg", self.amplitude_deg)
         _checks.non_negative("disturbance_hz", self.disturbance_hz)
         _checks.non_negative("onset_s", self.onset_s)
 
+    @property
+    def kind(self) -> str:
+        return "offset"
 
-@FAULT_KINDS.register("offset")
-def offset_delta_deg(t_s: torch.Tensor, spec: FaultSpec) -> torch.Tensor:
-    """``offset + A sin(2 pi f t)`` for t >= onset, else 0; degrees, t_s's shape, float64."""
-    t = t_s.to(torch.float64)
-    if spec.amplitude_deg == 0.0:  # the common case, on the on-the-fly generator's hot path
-        delta = torch.full_like(t, spec.offset_deg)
-    else:
-        delta = spec.offset_deg + spec.amplitude_deg * torch.sin(2 * math.pi * spec.disturbance_hz * t)
-    return delta if spec.onset_s <= 0.0 else torch.where(t >= spec.onset_s, delta, torch.zeros_like(delta))
+    def delta_deg(self, t_s: torch.Tensor) -> torch.Tensor:
+        t = t_s.to(torch.float64)
+        if self.amplitude_deg == 0.0:  # the common case, on the on-the-fly generator's hot path
+            delta = torch.full_like(t, self.offset_deg)
+        else:
+            delta = self.offset_deg + self.amplitude_deg * torch.sin(2 * math.pi * self.disturbance_hz * t)
+        return delta if self.onset_s <= 0.0 else torch.where(t >= self.onset_s, delta, torch.zeros_like(delta))
+
+
+#: The study's fault under the name the first releases used.
+FaultSpec = Offset
+
+
+def make_fault(kind: str = "offset", **params) -> Fault:
+    """A registered fault kind by name with its parameters (one-line ``ValueError`` otherwise)."""
+    cls = FAULT_KINDS.get(kind)
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        raise ValueError(f"fault kind {kind!r}: {exc}") from None
 
 
 JointsLike = Union[int, Sequence[int], torch.Tensor]
@@ -80,7 +107,7 @@ def label_from_mask(mask: torch.Tensor) -> torch.Tensor:
     return torch.where(count == 0, 0, mask.to(torch.int64).argmax(-1) + 1).to(torch.int64)
 
 
-def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, spec: FaultSpec) -> torch.Tensor:
+def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, fault: Fault) -> torch.Tensor:
     """Add the fault to the faulty joints, elementwise over any leading dimensions.
 
     q_rad: (..., dof) commanded angles, radians; t_s: seconds, broadcastable to q_rad.shape[:-1];
@@ -88,5 +115,5 @@ def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, spec: Fau
     """
     if q_rad.shape[-1] != mask.shape[-1]:
         raise ValueError(f"mask has {mask.shape[-1]} joints but q_rad has {q_rad.shape[-1]}")
-    delta_rad = torch.deg2rad(FAULT_KINDS.get(spec.kind)(t_s, spec)).to(q_rad.dtype)
+    delta_rad = torch.deg2rad(fault.delta_deg(t_s)).to(q_rad.dtype)
     return q_rad + delta_rad[..., None] * mask.to(q_rad.dtype)
