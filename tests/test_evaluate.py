@@ -24,6 +24,11 @@ def compose_cfg(name, overrides):
         return compose(name, overrides=list(overrides))
 
 
+def run_eval(overrides, out):
+    """As `python -m ur10fd.evaluate OVERRIDES`: the overrides are both composed and applied."""
+    return jobs.evaluate(compose_cfg("evaluate", overrides), out, overrides)
+
+
 @pytest.fixture(scope="module")
 def tiny_ckpt(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("ev")
@@ -34,8 +39,7 @@ def tiny_ckpt(tmp_path_factory):
 
 
 def test_exported_network_baseline_row(exported_path, tmp_path):
-    cfg = compose_cfg("evaluate", [f"checkpoint={exported_path}"])
-    r = jobs.evaluate(cfg, tmp_path / "e")
+    r = run_eval([f"checkpoint={exported_path}"], tmp_path / "e")
     assert r["checkpoint_kind"] == "exported" and r["metrics"]["n_samples"] == 7000
     assert r["scenario"]["freq"] == 200 and r["scenario"]["fault_deg"] == 0.5
     assert r["metrics"]["accuracy"] >= 0.997
@@ -44,27 +48,31 @@ def test_exported_network_baseline_row(exported_path, tmp_path):
 
 
 def test_exported_network_degrades_with_disturbance(exported_path, tmp_path):
-    cfg = compose_cfg("evaluate", [f"checkpoint={exported_path}", "disturbance.amplitude_deg=0.3",
-                                   "disturbance.freq_hz=3", "figures=false"])
-    r = jobs.evaluate(cfg, tmp_path / "e")
+    r = run_eval([f"checkpoint={exported_path}", "disturbance.amplitude_deg=0.3", "disturbance.freq_hz=3",
+                  "figures=false"], tmp_path / "e")
     assert r["scenario"]["amplitude_deg"] == 0.3 and 0.5 < r["metrics"]["accuracy"] < 0.95
+    assert r["scenario"]["fault"]["amplitude_deg"] == 0.3 and r["scenario"]["fault"]["disturbance_hz"] == 3
 
 
 def test_checkpoint_defaults_to_its_training_scenario(tiny_ckpt, tmp_path):
     ckpt, train_result = tiny_ckpt
-    r = jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "split=test", "figures=false"]), tmp_path / "t")
+    r = run_eval([f"checkpoint={ckpt}", "split=test", "figures=false"], tmp_path / "t")
     assert r["scenario"]["freq"] == 50 and r["scenario"]["fault_deg"] == 1.0
     # the same test split and weights as the training run's final test
     assert r["metrics"]["accuracy"] == pytest.approx(train_result["test"]["accuracy"], abs=1e-12)
-    r2 = jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "freq=200", "figures=false"]), tmp_path / "a")
+    r2 = run_eval([f"checkpoint={ckpt}", "freq=200", "figures=false"], tmp_path / "a")
     assert r2["metrics"]["n_samples"] == 7000 and r2["trained_on"]["freq"] == 50
+    assert r2["scenario"]["fault"]["offset_deg"] == 1.0  # the checkpoint's fault size, the rate changed
+    # a knob the user sets feeds the checkpoint's fault (its config keeps the interpolation)
+    r3 = run_eval([f"checkpoint={ckpt}", "fault_deg=0.25", "figures=false"], tmp_path / "b")
+    assert r3["scenario"]["fault"]["offset_deg"] == 0.25 and r3["scenario"]["freq"] == 50
 
 
 def test_refuses_other_features(tiny_ckpt, tmp_path):
     assert get_features("pose_quat").dim == 7
     ckpt, _ = tiny_ckpt
     with pytest.raises(ValueError, match="features=pose_quat cannot be served: .* trained on features=pose_rpy"):
-        jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", "features=pose_quat"]), tmp_path / "x")
+        run_eval([f"checkpoint={ckpt}", "features=pose_quat"], tmp_path / "x")
 
 
 def test_refuses_other_robot(tiny_ckpt, tmp_path):
@@ -75,9 +83,8 @@ def test_refuses_other_robot(tiny_ckpt, tmp_path):
 <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
 </robot>""")
     with pytest.raises(ValueError, match="has 2 joints"):
-        jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={ckpt}", f"urdf={urdf}",
-                                                "trajectory.start_deg=[0,0]", "trajectory.end_deg=[10,10]"]),
-                       tmp_path / "x")
+        run_eval([f"checkpoint={ckpt}", f"robot.urdf={urdf}",
+                                                "trajectory.start_deg=[0,0]", "trajectory.end_deg=[10,10]"], tmp_path / "x")
 
 
 def test_cli_one_line_errors(tmp_path):
@@ -98,6 +105,6 @@ def test_checkpoint_of_a_resumed_run_whose_origin_moved(tiny_ckpt, tmp_path):
     resume = [f"resume={first / 'checkpoints' / 'last.pt'}", "trainer.max_epochs=3"]
     jobs.train(compose_cfg("train", resume), tmp_path / "second", resume)
     (first / "checkpoints" / "last.pt").rename(tmp_path / "moved.pt")
-    r = jobs.evaluate(compose_cfg("evaluate", [f"checkpoint={tmp_path / 'second' / 'checkpoints' / 'best.pt'}",
-                                               "figures=false"]), tmp_path / "e")
+    r = run_eval([f"checkpoint={tmp_path / 'second' / 'checkpoints' / 'best.pt'}",
+                                               "figures=false"], tmp_path / "e")
     assert r["metrics"]["n_samples"] == 1750

@@ -14,7 +14,8 @@ import torch
 
 from ur10fd.io.checkpoint import load_diagnoser
 from ur10fd.io.export import ONNX_NAME, TORCHSCRIPT_NAME
-from ur10fd.jobs.exporting import ExportConfig, export
+from ur10fd.config.schema import ExportConfig
+from ur10fd.jobs.exporting import export
 from ur10fd.jobs.exporting import run_export as run
 from ur10fd.learn.data import seed_dataset
 

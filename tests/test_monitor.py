@@ -61,7 +61,7 @@ def exported_stream(exported):
 
 
 def monitor_cfg(overrides: list):
-    from ur10fd.config.monitor import register_schema
+    from ur10fd.config.schema import register_schema
 
     register_schema()
     return compose("monitor", overrides)

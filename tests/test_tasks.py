@@ -29,8 +29,8 @@ def test_fault_class_targets_outputs_and_scores():
 
 def test_unknown_task_is_one_line():
     assert "fault_class" in TASKS
-    with pytest.raises(ValueError, match="task='joint_size' is not allowed: must be one of fault_class"):
-        check_overrides(["task=joint_size"], TrainConfig, CONF)
+    with pytest.raises(ValueError, match="task=joint_size is not allowed: must be one of fault_class"):
+        check_overrides(["task=joint_size"], "train")
 
 
 def test_trainer_optimises_the_tasks_loss():

@@ -51,17 +51,21 @@ def test_real_config_composes():
 @pytest.mark.parametrize("args, message", [
     (["freq=0"], "freq=0.0 is not allowed: must be a sampling rate > 0 Hz"),
     (["-m", "freq=50,-200"], "freq=-200.0 is not allowed"),
-    (["fault_deg=-1"], "fault_deg=-1.0 is not allowed: must be an offset >= 0 deg"),
+    (["fault_deg=120"], "fault_deg=120.0 is not allowed: must be an offset in deg, |fault_deg| <= 90"),
     (["disturbance.amplitude_deg=-0.3"], "disturbance.amplitude_deg=-0.3 is not allowed"),
     (["model=resnet"], "model=resnet is not allowed: must be one of bpnn, mlp"),
     (["model.name=resnet"], "model.name='resnet' is not allowed: must be one of bpnn, mlp"),
+    (["optim.momentum=0.5"], "unknown key 'optim.momentum'; allowed under optim:"),  # adam has no momentum
+    (["optim=sgd", "optim.momentum=1.5"], "optim.momentum must be in [0, 1), got 1.5"),
+    (["trajectory.duration_s=-1"], "trajectory.duration_s must be > 0, got -1.0"),
+    (["robot=ur5", "robot.tip_link=nope"], "robot.urdf='ur5'"),
     (["fredq=50"], "unknown key 'fredq'"),
     (["trainer.max_epoch=5"], "unknown key 'trainer.max_epoch'; allowed under trainer:"),
     (["freq=fast"], "freq='fast' is not allowed"),
 ])
 def test_bad_overrides_fail_with_one_line(args, message):
     with pytest.raises(ValueError) as err:
-        check_overrides(args, TrainConfig, CONF)
+        check_overrides(args, "train", validate)
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
@@ -227,13 +231,13 @@ def test_two_job_sweep_subprocess(tmp_path):
 
 def test_sweep_lists_failed_job_and_finishes_others(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    r = subprocess.run([sys.executable, "-m", "ur10fd.train", "-m", "experiment=quick", "freq=50",
-                        f"urdf=null,{tmp_path / 'missing.urdf'}", "hydra.sweep.dir=sweep"],
-                       cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    # freq=1 passes every check on the config and fails in its job: 5 samples a class cannot be split
+    r = subprocess.run([sys.executable, "-m", "ur10fd.train", "-m", "experiment=quick", "freq=50,1",
+                        "hydra.sweep.dir=sweep"], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 1  # a job failed
     md = (tmp_path / "sweep" / "summary.md").read_text()
     assert md.count("| completed |") == 1 and md.count("| failed |") == 1
-    assert "does not exist" in md
+    assert "split misses a class" in md
 
 
 def test_resume_with_a_larger_budget_stretches_the_cosine(tmp_path):
@@ -294,15 +298,16 @@ def test_rate_too_low_for_a_split_is_refused(tmp_path):
 ])
 def test_more_bad_overrides(args, message):
     with pytest.raises(ValueError, match=message.replace("+", r"\+")):
-        check_overrides(args, TrainConfig, CONF)
+        check_overrides(args, "train", validate)
 
 
 def test_rerun_into_a_sweep_dir_does_not_report_stale_results(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     base = [sys.executable, "-m", "ur10fd.train", "-m", "experiment=quick", "freq=50", "hydra.sweep.dir=sweep"]
     assert subprocess.run(base, cwd=tmp_path, capture_output=True, env=env, timeout=300).returncode == 0
-    r = subprocess.run(base + [f"urdf={tmp_path / 'missing.urdf'}"], cwd=tmp_path, capture_output=True, text=True,
-                       env=env, timeout=300)
+    junk = tmp_path / "junk.pt"
+    junk.write_text("not a checkpoint")  # resume= is left out of the job's folder name: the same folder, failing
+    r = subprocess.run(base + [f"resume={junk}"], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 1
     md = (tmp_path / "sweep" / "summary.md").read_text()
     assert "| failed |" in md

@@ -13,7 +13,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from ur10fd.config.schema import EvalConfig, register_schema
+from ur10fd.config.schema import register_schema
+from ur10fd.jobs.evaluation import validate_eval
 from ur10fd.jobs.entry import preflight, run_job
 from ur10fd.resources import conf_dir
 
@@ -32,10 +33,10 @@ def main(cfg: DictConfig) -> float:
                 f"accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on {m['n_samples']} samples "
                 f"-> {out_dir}")
 
-    result = run_job("ur10fd.evaluate", lambda out, ov: jobs.evaluate(cfg, out), closing)
+    result = run_job("ur10fd.evaluate", lambda out, ov: jobs.evaluate(cfg, out, ov), closing)
     return float("nan") if result is None else float(result["metrics"]["accuracy"])
 
 
 if __name__ == "__main__":
-    preflight("ur10fd.evaluate", sys.argv[1:], EvalConfig, CONF_DIR)
+    preflight("ur10fd.evaluate", sys.argv[1:], "evaluate", validate_eval)
     main()

@@ -9,7 +9,8 @@ import sys
 import hydra
 
 from ur10fd.jobs.entry import preflight, run_job
-from ur10fd.jobs.exporting import ExportConfig, register_schema
+from ur10fd.config.schema import register_schema
+from ur10fd.jobs.exporting import validate_export
 from ur10fd.resources import conf_dir
 
 register_schema()
@@ -24,5 +25,5 @@ def main(cfg) -> None:
 
 
 if __name__ == "__main__":
-    preflight("ur10fd.export", sys.argv[1:], ExportConfig, CONF_DIR)
+    preflight("ur10fd.export", sys.argv[1:], "export", validate_export)
     main()

@@ -12,7 +12,8 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from ur10fd.config.monitor import MonitorConfig, register_schema
+from ur10fd.config.monitor import validate
+from ur10fd.config.schema import register_schema
 from ur10fd.jobs.entry import preflight, run_job
 from ur10fd.resources import conf_dir
 
@@ -32,5 +33,5 @@ def main(cfg: DictConfig) -> float:
 
 
 if __name__ == "__main__":
-    preflight("ur10fd.monitor", sys.argv[1:], MonitorConfig, CONF_DIR)
+    preflight("ur10fd.monitor", sys.argv[1:], "monitor", validate)
     main()

@@ -13,7 +13,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from ur10fd.config.schema import TrainConfig, register_schema
+from ur10fd.config.schema import register_schema, validate
 from ur10fd.jobs.entry import preflight, run_job
 from ur10fd.resources import conf_dir
 
@@ -39,5 +39,5 @@ def main(cfg: DictConfig) -> float:
 
 
 if __name__ == "__main__":
-    preflight("ur10fd.train", sys.argv[1:], TrainConfig, CONF_DIR)
+    preflight("ur10fd.train", sys.argv[1:], "train", validate)
     main()

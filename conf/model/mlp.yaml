@@ -1,7 +1,5 @@
-# A wider MLP (widths configurable: model.hidden=[256,256]).
-name: mlp
-hidden: [128, 128, 128]
-activation: gelu
-input_map: true
-dropout: 0.0
-init: torch
+# A wider MLP (widths configurable: model.hidden=[256,256]). Fields and defaults:
+# ur10fd.learn.models.mlp.
+defaults:
+  - mlp_schema
+  - _self_

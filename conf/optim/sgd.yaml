@@ -1,5 +1,4 @@
-name: sgd
-lr: 0.01
-momentum: 0.9
-weight_decay: 0.0
-full_batch: false
+# SGD with momentum (ur10fd.learn.optim.sgd).
+defaults:
+  - sgd_schema
+  - _self_

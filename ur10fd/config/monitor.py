@@ -11,7 +11,7 @@ from typing import Any, List, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
-from ur10fd.config.schema import DisturbanceConfig, TrajectoryConfig
+from ur10fd.config.schema import ScenarioConfig
 from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.online import (
     DecisionParams,  # the decision node's schema is the decision logic's own parameters
@@ -37,17 +37,12 @@ class RecordingConfig:
 
 
 @dataclass
-class MonitorConfig:
-    checkpoint: Optional[str] = None  # required: a ur10fd checkpoint (.pt) or the study's exported network (.json)
-    # scenario (ignored with log=, except as ground truth when recording.labelled=true)
-    joint: Any = 3  # 1..6, 0 for no fault, or a list of joints
-    fault_deg: float = 0.5
-    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
-    onset_s: float = 0.0
-    freq: float = 200.0
-    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
-    urdf: Optional[str] = None
-    # a recorded log instead of the scenario
+class MonitorConfig(ScenarioConfig):
+    """The scenario (ignored with ``log=``, except as ground truth when ``recording.labelled``),
+    the faulty ``joint``, a log instead of the scenario, the decision logic and the loop's options."""
+
+    checkpoint: Optional[str] = None  # required: a shipped model's name, a ur10fd checkpoint (.pt) or an exported .json
+    joint: Any = 3  # 1..dof, 0 for no fault, or a list of joints
     log: Optional[str] = None
     recording: RecordingConfig = field(default_factory=RecordingConfig)
     decision: DecisionParams = field(default_factory=DecisionParams)
@@ -57,12 +52,6 @@ class MonitorConfig:
     scopes: bool = True  # write scopes.png
     fast: bool = True  # per-sample NumPy stages (checked against the batched ones); false: batched stages on one sample
     threads: int = 1  # torch intra-op threads; 0 leaves torch's default
-
-
-def register_schema() -> None:
-    from hydra.core.config_store import ConfigStore
-
-    ConfigStore.instance().store(name="monitor_schema", node=MonitorConfig)
 
 
 def _fail(key: str, value: Any, allowed: str) -> None:
@@ -76,24 +65,20 @@ def _num(v) -> bool:
 def validate(cfg: DictConfig | dict) -> None:
     """Every range check on a composed monitor config; the first failure raises a one-line
     ``ValueError`` naming the key."""
-    from ur10fd.config.schema import check_value
+    from ur10fd.config.build import build_scenario
+    from ur10fd.config.schema import check_keys
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     if not c.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the exported network .json)")
+        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (study, a ur10fd .pt checkpoint or an exported .json)")
     resolve_checkpoint(c.checkpoint)
-    for key in ("freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "trajectory.duration_s",
-                "trajectory.kind"):
-        check_value(key, OmegaConf.select(c, key))
+    check_keys(c)
+    dof = build_scenario(c).robot.dof
     joint = OmegaConf.to_container(c.joint) if OmegaConf.is_config(c.joint) else c.joint
     items = joint if isinstance(joint, list) else [joint]
-    if not items or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= 6 for j in items) or (
+    if not items or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= dof for j in items) or (
             0 in items and len(items) > 1):
-        _fail("joint", joint, "a joint 1..6, 0 for no fault, or a list of joints such as [2,5]")
-    if not _num(c.onset_s) or c.onset_s < 0:
-        _fail("onset_s", c.onset_s, "a time >= 0 s")
-    if len(c.trajectory.start_deg) != len(c.trajectory.end_deg):
-        raise ValueError("trajectory.start_deg and trajectory.end_deg must have the same length")
+        _fail("joint", joint, f"a joint 1..{dof}, 0 for no fault, or a list of joints such as [2,5]")
     if c.log is not None and not Path(c.log).is_file():
         _fail("log", c.log, "an existing log file (ur_rtde or RTDE client recording)")
     r = c.recording

@@ -121,6 +121,7 @@ class Diagnoser:
     source: str
     kind: str  # "checkpoint" | "exported"
     robot_dof: int = 6
+    config_source: Optional[dict] = None  # the training config unresolved (interpolations kept), if recorded
 
     @torch.no_grad()
     def logits(self, X_raw: torch.Tensor) -> torch.Tensor:
@@ -158,5 +159,7 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
         return Diagnoser(model, scaler, "pose_rpy", list(meta.get("class_order") or []), None, str(path), "exported")
     ckpt = load(path)
     model, scaler = rebuild_model(ckpt, which)
-    return Diagnoser(model, scaler, ckpt["config"].get("features", "pose_rpy"), list(ckpt["class_names"]),
-                     ckpt["config"], str(path), "checkpoint", int(ckpt.get("robot", {}).get("dof", 6)))
+    feature = ckpt["config"].get("features", "pose_rpy")  # a string before the feature groups
+    return Diagnoser(model, scaler, feature["name"] if isinstance(feature, dict) else str(feature),
+                     list(ckpt["class_names"]), ckpt["config"], str(path), "checkpoint",
+                     int(ckpt.get("robot", {}).get("dof", 6)), ckpt.get("config_unresolved"))

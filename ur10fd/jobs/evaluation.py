@@ -4,60 +4,64 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Sequence
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
-from ur10fd.config.build import build_scenario
-from ur10fd.config.schema import TrainConfig, to_plain, validate
+from ur10fd.config.build import build_robot, build_scenario, upgrade_config
+from ur10fd.config.components import SCENARIO_GROUPS, build
+from ur10fd.config.compose import compose_config
+from ur10fd.config.schema import TrainConfig, check_keys, to_plain
+from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.io import plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.jobs.training import _per_class_auc
 from ur10fd.learn.data import plant_dataset, stratified_split
 from ur10fd.learn.metrics import roc_curves
-from ur10fd.learn.tasks import get_task
-from ur10fd.sim.kinematics import load_robot
 
-# --------------------------------------------------------------------------------------------
-# Evaluation of a saved model on any scenario
-# --------------------------------------------------------------------------------------------
-SCENARIO_KEYS = ("freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "features", "urdf",
-                 "trajectory.kind", "trajectory.start_deg", "trajectory.end_deg", "trajectory.duration_s", "seed")
+#: Scenario keys that are not inside a component group.
+SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed")
 
 
-def scenario_config(eval_cfg: DictConfig, train_config: Optional[dict]) -> DictConfig:
-    """The training config the evaluation scenario differs from (the checkpoint's, or the study's
-    defaults for its exported network), with every non-null evaluation key applied."""
-    base = OmegaConf.structured(TrainConfig)
-    if train_config is not None:
-        base = OmegaConf.merge(base, train_config)
-    for key in SCENARIO_KEYS:
-        v = OmegaConf.select(eval_cfg, key)
-        if v is not None:
-            OmegaConf.update(base, key, v, merge=False)
-    return base
+def _is_scenario_key(key: str) -> bool:
+    head = key.split(".", 1)[0]
+    return head in SCENARIO_KNOBS or head in SCENARIO_GROUPS
+
+
+def scenario_config(eval_cfg: DictConfig, diag, overrides: Sequence[str]) -> DictConfig:
+    """The checkpoint's training config (unresolved, so that ``fault_deg=`` still feeds the fault;
+    the study's training defaults for its exported network) with the scenario keys and groups of
+    ``overrides`` taken from the composed evaluation config."""
+    source = diag.config_source or diag.config
+    base = OmegaConf.create(upgrade_config(source) if source else
+                            OmegaConf.to_container(compose_config("train"), resolve=False))
+    ev = OmegaConf.to_container(eval_cfg, resolve=False)
+    keys = [o.split("=", 1)[0].lstrip("+~") for o in overrides]
+    for key in sorted((k for k in keys if _is_scenario_key(k)), key=lambda k: "." in k):  # groups first
+        OmegaConf.update(base, key, OmegaConf.select(OmegaConf.create(ev), key), merge=False)
+    base.resume = None  # the run it came from may have resumed from a file that has moved since
+    return OmegaConf.merge(OmegaConf.structured(TrainConfig), base)
 
 
 def check_servable(diag, scen: DictConfig, robot) -> None:
     """Refuse a scenario the model cannot serve: other features, another robot."""
-    if scen.features != diag.feature:
-        raise ValueError(f"features={scen.features} cannot be served: {diag.source} was trained on features={diag.feature}")
-    trained_urdf = (diag.config or {}).get("urdf")
+    name = scen.features.name
+    if name != diag.feature:
+        raise ValueError(f"features={name} cannot be served: {diag.source} was trained on features={diag.feature}")
     if robot.dof + 1 != len(diag.class_names) or robot.dof != diag.robot_dof:
-        raise ValueError(f"urdf={scen.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
-    if scen.urdf != trained_urdf:
-        trained = load_robot(trained_urdf)
-        if trained.joint_names != robot.joint_names or not torch.allclose(
-                trained.fk(torch.zeros(1, robot.dof, dtype=torch.float64)),
-                robot.fk(torch.zeros(1, robot.dof, dtype=torch.float64))):
-            raise ValueError(f"urdf={scen.urdf} is another robot than the one {diag.source} was trained on "
-                             f"({trained_urdf or 'urdf/ur10.urdf'})")
+        raise ValueError(f"robot={scen.robot.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
+    trained = build_robot(upgrade_config(diag.config)["robot"] if diag.config else {"urdf": "ur10"})
+    q0 = torch.zeros(1, robot.dof, dtype=torch.float64)
+    if trained.joint_names != robot.joint_names or not torch.allclose(trained.fk(q0), robot.fk(q0)):
+        raise ValueError(f"robot.urdf={scen.robot.urdf} is another robot than the one {diag.source} was trained on "
+                         f"({trained.urdf_path})")
 
 
-def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
-    """Score a checkpoint (or the exported network) on a scenario; writes metrics.json and figures."""
+def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
+    """Score a checkpoint (or the exported network) on a scenario: the checkpoint's own, with the
+    scenario keys of ``overrides`` (the command line's) changed; writes metrics.json and figures."""
     from ur10fd.io.checkpoint import load_diagnoser
 
     validate_eval(cfg)
@@ -66,20 +70,19 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_flush_denormal(True)
     diag = load_diagnoser(cfg.checkpoint, cfg.which)
-    scen = scenario_config(cfg, diag.config)
-    scen.resume = None  # the run it came from may have resumed from a file that has moved since
-    validate(scen)
+    scen = scenario_config(cfg, diag, overrides)
+    check_keys(scen)
     sc = build_scenario(scen)
     robot = sc.robot
     check_servable(diag, scen, robot)
-    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, scen.features, seed=scen.seed)
+    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, sc.features.name, seed=scen.seed)
     if cfg.split == "test":
         if diag.config is None:
             raise ValueError("split=test needs a ur10fd checkpoint (the exported network has no recorded split); use split=all")
         _, _, idx = stratified_split(ds.y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
     else:
         idx = torch.arange(len(ds))
-    task = get_task(scen.task)
+    task = build("task", scen.task)
     Y = task.targets(ds.mask[idx])
     logits = diag.logits(ds.X[idx])
     m = task.scores(logits, Y)
@@ -91,7 +94,9 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
         "split": cfg.split,
         "scenario": {"freq": scen.freq, "fault_deg": scen.fault_deg,
                      "amplitude_deg": scen.disturbance.amplitude_deg, "disturbance_hz": scen.disturbance.freq_hz,
-                     "trajectory": to_plain(scen.trajectory), "features": scen.features, "urdf": scen.urdf},
+                     "onset_s": scen.onset_s, "robot": to_plain(scen.robot), "trajectory": to_plain(scen.trajectory),
+                     "fault": to_plain(scen.fault), "measurement": to_plain(scen.measurement),
+                     "features": sc.features.name},
         "metrics": m,
         "per_class_recall": dict(zip(names, m["per_class_recall"])),
         "class_names": names,
@@ -111,10 +116,8 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
 
 
 def validate_eval(cfg: DictConfig) -> None:
-    from ur10fd.config.schema import CHECKS, check_value
-
+    """The evaluation keys' checks (the scenario is checked whole once the checkpoint's is known)."""
     if OmegaConf.is_missing(cfg, "checkpoint") or not cfg.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the study's exported .json)")
-    for key in CHECKS:
-        v = OmegaConf.select(cfg, key, default=None)
-        check_value(key, v)
+        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (study, a ur10fd .pt checkpoint or an exported .json)")
+    resolve_checkpoint(cfg.checkpoint)
+    check_keys(cfg)

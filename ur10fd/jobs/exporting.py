@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
 
 import torch
 
+from ur10fd.config.schema import TrainConfig, check_keys
 from ur10fd.io.checkpoint import Diagnoser, load_diagnoser, resolve_checkpoint
 from ur10fd.io.export import write_export
 
@@ -16,13 +15,12 @@ def check_set(diagnoser: Diagnoser) -> torch.Tensor:
     """The raw features to compare the files on: the scenario the checkpoint was trained on (every
     class), or the study's 200 Hz / 0.5 deg data set for the exported network, plus 64 samples far
     outside the training bounds (the clip must be in the graph); (M, F) float64."""
-    from omegaconf import OmegaConf
-
-    from ur10fd.config.build import build_scenario
-    from ur10fd.config.schema import TrainConfig
+    from ur10fd.config.build import as_config, build_scenario, upgrade_config
+    from ur10fd.config.compose import compose_config
     from ur10fd.learn.data import plant_dataset
 
-    cfg = OmegaConf.merge(OmegaConf.structured(TrainConfig), diagnoser.config or {})
+    plain = diagnoser.config_source or diagnoser.config
+    cfg = as_config(upgrade_config(plain), TrainConfig) if plain else compose_config("train")
     sc = build_scenario(cfg)
     ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, diagnoser.feature)
     g = torch.Generator().manual_seed(0)
@@ -39,26 +37,16 @@ def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: 
     return write_export(diagnoser, out_dir, opset, str(checkpoint), check_set(diagnoser) if check else None)
 
 
-@dataclass
-class ExportConfig:
-    checkpoint: Optional[str] = None  # required: a ur10fd checkpoint (.pt) or the exported network (.json)
-    out_dir: Optional[str] = None  # null: Hydra's run directory
-    opset: int = 17
-    check: bool = True  # compare the files' outputs with the checkpoint's (onnxruntime for ONNX)
-
-
-def register_schema() -> None:
-    from hydra.core.config_store import ConfigStore
-
-    ConfigStore.instance().store(name="export_schema", node=ExportConfig)
+def validate_export(cfg) -> None:
+    """The export keys' checks, before any work."""
+    if not cfg.checkpoint:
+        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (study, a ur10fd .pt checkpoint or an exported .json)")
+    resolve_checkpoint(cfg.checkpoint)
+    check_keys(cfg)
 
 
 def run_export(cfg, out_dir: Path) -> dict:
-    if not cfg.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=PATH (a ur10fd .pt checkpoint or the exported network .json)")
-    resolve_checkpoint(cfg.checkpoint)
-    if not 9 <= cfg.opset <= 21:
-        raise ValueError(f"opset={cfg.opset!r} is not allowed: must be an ONNX opset in 9..21")
+    validate_export(cfg)
     return export(cfg.checkpoint, Path(cfg.out_dir) if cfg.out_dir else out_dir, cfg.opset, cfg.check)
 
 

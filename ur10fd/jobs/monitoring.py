@@ -49,12 +49,12 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     diagnoser = load_diagnoser(cfg.checkpoint)
-    sc = build_scenario(cfg, cfg.onset_s)
+    sc = build_scenario(cfg)
     robot = sc.robot
     if robot.dof != diagnoser.robot_dof:
-        raise ValueError(f"urdf={cfg.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was trained "
+        raise ValueError(f"robot.urdf={cfg.robot.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was trained "
                          f"for {diagnoser.robot_dof}")
-    diag = SampleDiagnoser(diagnoser, fast=cfg.fast)
+    diag = SampleDiagnoser(diagnoser, fast=cfg.fast, robot=robot)
     source, onset, hz = build_source(cfg, sc)
     params = DecisionParams.from_config(cfg.decision)
     logic = DecisionLogic(diag.n_classes, params)

@@ -18,7 +18,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
-from ur10fd.config.build import build_scenario
+from ur10fd.config.build import as_config, build_learner, build_scenario, upgrade_config
 from ur10fd.config.schema import TrainConfig, to_plain, validate
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
@@ -29,12 +29,8 @@ from ur10fd.learn.data import (
     plant_dataset,
     stratified_split,
 )
-from ur10fd.learn.features import get_features
 from ur10fd.learn.metrics import posteriors, roc_curves
-from ur10fd.learn.models import build_model
 from ur10fd.learn.normalisation import MinMaxScaler
-from ur10fd.learn.optim import build_optimizer, build_scheduler
-from ur10fd.learn.tasks import get_task
 from ur10fd.learn.trainer import Progress, Trainer
 
 log = logging.getLogger("ur10fd.train")
@@ -61,7 +57,7 @@ def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfi
             raise ValueError(f"{key} cannot be changed when resuming: the run continues with its checkpoint's config "
                              "(only trainer.* may change)")
         keep.append(ov)
-    base = OmegaConf.merge(OmegaConf.structured(TrainConfig), ckpt["config"])
+    base = as_config(upgrade_config(ckpt.get("config_unresolved") or ckpt["config"]), TrainConfig)
     mutable = OmegaConf.from_dotlist([o.lstrip("+") for o in keep])
     merged = OmegaConf.merge(base, mutable)
     merged.resume = cfg.resume
@@ -70,9 +66,10 @@ def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfi
 
 def _hparams(cfg: DictConfig) -> dict:
     return {"freq": cfg.freq, "fault_deg": cfg.fault_deg, "amplitude_deg": cfg.disturbance.amplitude_deg,
-            "disturbance_hz": cfg.disturbance.freq_hz, "seed": cfg.seed, "features": cfg.features,
-            "task": cfg.task, "model": cfg.model.name, "hidden": str(list(cfg.model.hidden)), "activation": cfg.model.activation,
-            "optim": cfg.optim.name, "lr": cfg.optim.lr, "source": cfg.data.source, "trajectory": cfg.trajectory.kind}
+            "disturbance_hz": cfg.disturbance.freq_hz, "seed": cfg.seed, "features": cfg.features.name,
+            "task": cfg.task.name, "model": cfg.model.name, "hidden": str(list(cfg.model.get("hidden", []))),
+            "activation": cfg.model.get("activation", ""), "optim": cfg.optim.name, "lr": cfg.optim.get("lr", 0.0),
+            "source": cfg.data.source, "trajectory": cfg.trajectory.name, "robot": cfg.robot.urdf}
 
 
 def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
@@ -89,10 +86,8 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     torch.manual_seed(cfg.seed)
 
     sc = build_scenario(cfg)
-    robot = sc.robot
-    feats = get_features(cfg.features)
-    task = get_task(cfg.task)
-    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, cfg.features, seed=cfg.seed)
+    robot, feats = sc.robot, sc.features
+    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, feats.name, seed=cfg.seed)
     tr, va, te = stratified_split(ds.y, cfg.data.train_fraction, cfg.data.val_fraction, seed=cfg.seed)
     for part, idx in (("train", tr), ("validation", va), ("test", te)):
         if len(torch.unique(ds.y[idx])) < len(torch.unique(ds.y)):
@@ -100,29 +95,24 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
                              "split misses a class; raise freq or trajectory.duration_s")
     scaler = MinMaxScaler.from_state_dict(ckpt["scaler"]) if ckpt else MinMaxScaler(feature_names=feats.names).fit(ds.X[tr])
     U = scaler(ds.X).to(torch.float32)
+    learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
+    task, model, optimizer, scheduler = learner.task, learner.model, learner.optimizer, learner.scheduler
     Y = task.targets(ds.mask)
-    n_classes = task.n_outputs(robot.dof)
+    n_classes = learner.n_outputs
     batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
     if cfg.data.n_batches and cfg.data.source == "fixed" and not cfg.optim.full_batch:
         batch_size = math.ceil(len(tr) / cfg.data.n_batches)
     if cfg.data.source == "fixed":
         source = FixedBatches(U[tr], Y[tr], n_classes, batch_size=batch_size, seed=cfg.seed + 1)
     else:
-        source = OnTheFlyBatches(sc.plant(torch.float32), sc.trajectory, scaler, cfg.features, batch_size or 1024,
+        source = OnTheFlyBatches(sc.plant(torch.float32), sc.trajectory, scaler, feats.name, batch_size or 1024,
                                  cfg.data.batches_per_epoch, seed=cfg.seed + 1, task=task)
-
-    model_kwargs = {k: v for k, v in to_plain(cfg.model).items() if k != "name"}
-    if cfg.model.name == "bpnn":
-        model_kwargs.pop("dropout", None)
-    model = build_model(cfg.model.name, feats.dim, n_classes, **model_kwargs)
-    optim_kwargs = {k: v for k, v in to_plain(cfg.optim).items()
-                    if k not in ("name", "full_batch", "perf", "schedule", "min_lr_ratio")}
-    optimizer = build_optimizer(cfg.optim.name, model.parameters(), **optim_kwargs)
-    scheduler = build_scheduler(cfg.optim.schedule, optimizer, cfg.trainer.max_epochs, cfg.optim.min_lr_ratio)
+    model_kwargs = learner.model_kwargs
 
     tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
     ckpt_dir = out_dir / "checkpoints"
     plain_cfg = to_plain(cfg)
+    source_cfg = OmegaConf.to_container(cfg, resolve=False)  # fault_deg= etc. still feed the fault on evaluation
 
     def make_ckpt(which: str) -> dict:
         state = trainer.best_model_state if which == "best" else model.state_dict()
@@ -133,6 +123,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
                 "optimizer": optimizer.state_dict(), "trainer": trainer.state_dict(),
                 "scheduler": None if scheduler is None else scheduler.state_dict(),
                 "rng": checkpoint.rng_state(source.state_dict()), "config": plain_cfg,
+                "config_unresolved": source_cfg,
                 "scaler": scaler.state_dict(), "feature_names": list(feats.names),
                 "class_names": task.output_names(robot.dof),
                 "robot": {"name": robot.name, "dof": robot.dof, "joint_names": robot.joint_names}}

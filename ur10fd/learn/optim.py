@@ -11,13 +11,22 @@ from typing import Callable, Iterable
 
 import torch
 
+from ur10fd import _checks
 from ur10fd.registry import Registry
 
 OPTIMIZERS: Registry = Registry("optimizer")
 
 
+def _check_rates(lr: float, weight_decay: float = 0.0, momentum: float = 0.0) -> None:
+    _checks.positive("lr", lr)
+    _checks.non_negative("weight_decay", weight_decay)
+    if not 0 <= _checks.finite("momentum", momentum) < 1:
+        raise ValueError(f"momentum must be in [0, 1), got {momentum!r}")
+
+
 @OPTIMIZERS.register("adam")
-def adam(params: Iterable, lr: float = 1e-2, weight_decay: float = 0.0, **_) -> torch.optim.Optimizer:
+def adam(params: Iterable, lr: float = 1e-2, weight_decay: float = 0.0) -> torch.optim.Optimizer:
+    _check_rates(lr=lr, weight_decay=weight_decay)
     # fused: one kernel for all parameters; on the small nets here it takes a third off a step
     params = list(params)
     try:
@@ -27,7 +36,8 @@ def adam(params: Iterable, lr: float = 1e-2, weight_decay: float = 0.0, **_) -> 
 
 
 @OPTIMIZERS.register("sgd")
-def sgd(params: Iterable, lr: float = 1e-2, momentum: float = 0.9, weight_decay: float = 0.0, **_) -> torch.optim.Optimizer:
+def sgd(params: Iterable, lr: float = 1e-2, momentum: float = 0.9, weight_decay: float = 0.0) -> torch.optim.Optimizer:
+    _check_rates(lr=lr, weight_decay=weight_decay, momentum=momentum)
     return torch.optim.SGD(params, lr=lr, momentum=momentum, weight_decay=weight_decay)
 
 
@@ -93,7 +103,13 @@ class TrainGDX(torch.optim.Optimizer):
 
 @OPTIMIZERS.register("traingdx")
 def traingdx(params: Iterable, lr: float = 0.01, momentum: float = 0.9, lr_inc: float = 1.05, lr_dec: float = 0.7,
-             max_perf_inc: float = 1.04, **_) -> TrainGDX:
+             max_perf_inc: float = 1.04) -> TrainGDX:
+    _check_rates(lr=lr, momentum=momentum)
+    for name, v in (("lr_inc", lr_inc), ("max_perf_inc", max_perf_inc)):
+        if not _checks.finite(name, v) >= 1:
+            raise ValueError(f"{name} must be >= 1, got {v!r}")
+    if not 0 < _checks.finite("lr_dec", lr_dec) < 1:
+        raise ValueError(f"lr_dec must be in (0, 1), got {lr_dec!r}")
     return TrainGDX(params, lr, momentum, lr_inc, lr_dec, max_perf_inc)
 
 
@@ -186,7 +202,7 @@ class TrainSCG(torch.optim.Optimizer):
 
 
 @OPTIMIZERS.register("trainscg")
-def trainscg(params: Iterable, sigma: float = 5e-5, lambda_: float = 5e-7, **_) -> TrainSCG:
+def trainscg(params: Iterable, sigma: float = 5e-5, lambda_: float = 5e-7) -> TrainSCG:
     return TrainSCG(params, sigma, lambda_)
 
 

@@ -86,8 +86,9 @@ class SampleDiagnoser:
     functions on a batch of one. The fast path is checked against the batched one at construction.
     """
 
-    def __init__(self, diagnoser: Diagnoser, fast: bool = True, check: bool = True):
+    def __init__(self, diagnoser: Diagnoser, fast: bool = True, check: bool = True, robot: Optional[Robot] = None):
         self.diagnoser = diagnoser
+        self.robot = robot
         self.features: FeatureKind = get_features(diagnoser.feature)
         self.n_features = self.features.dim
         self.n_classes = len(diagnoser.class_names) or diagnoser.robot_dof + 1
@@ -173,7 +174,7 @@ class SampleDiagnoser:
         """The per-sample path equals the batched stages on random poses near the trained ones."""
         from ur10fd.learn.data import default_robot
 
-        robot = default_robot() if self.diagnoser.robot_dof == 6 else None
+        robot = self.robot or (default_robot() if self.diagnoser.robot_dof == 6 else None)
         if robot is None:
             return
         g = torch.Generator().manual_seed(1)

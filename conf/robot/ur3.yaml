@@ -1,0 +1,6 @@
+# A UR3 (urdf/ur3.urdf, from its published DH table).
+# Any serial arm: robot.urdf=PATH robot.root_link=NAME robot.tip_link=NAME (fields: ur10fd.config.components.RobotNode).
+defaults:
+  - robot_schema
+  - _self_
+urdf: ur3
