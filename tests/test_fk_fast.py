@@ -111,3 +111,21 @@ def test_gradients_flow_through_fast_fk(robot):
     qr = q.detach().clone().requires_grad_(True)
     robot.fk_reference(qr)[:, :3, 3].sum().backward()
     assert (q.grad - qr.grad).abs().max() <= 1e-10
+
+
+def test_rounded_right_angles_keep_float32_finite(tmp_path):
+    """ROS URDFs write pi/2 as 1.57079632679 (cos = 5e-12): a folded column's leading term must be
+    its largest, or the column program's tensors grow by 1/5e-12 per such joint (float32 inf)."""
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<origin xyz="0 0.1 0.05" rpy="0 1.57079632679 0"/><axis xyz="0 1 0"/>'
+        f'<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>' for i in range(8))
+    p = tmp_path / "right_angles.urdf"
+    links = "".join(f'<link name="l{i}"/>' for i in range(9))
+    p.write_text(f'<robot name="r">{links}{joints}</robot>')
+    robot = Robot(p)
+    for n in (3, 257):  # per-sample and batched paths
+        q = random_q(n, 8, seed=n)
+        ref = robot.fk_reference(q)
+        assert (robot.fk(q) - ref).abs().max() <= TOL[torch.float64]
+        assert (robot.fk(q.float()).double() - ref).abs().max() <= TOL[torch.float32]

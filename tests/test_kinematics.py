@@ -7,6 +7,7 @@ import torch
 
 from ur10fd.sim.kinematics import (
     DEFAULT_URDF,
+    DH_TABLES,
     UR10_DH,
     Robot,
     dh_fk,
@@ -47,9 +48,21 @@ def test_joint_names_and_limits(robot):
 
 def test_committed_urdf_is_generated_from_dh_table():
     assert DEFAULT_URDF.read_text() == dh_to_urdf(UR10_DH, "ur10")
+    for name, dh in DH_TABLES.items():
+        assert (DEFAULT_URDF.parent / f"{name}.urdf").read_text() == dh_to_urdf(dh, name), name
     r = subprocess.run([sys.executable, "scripts/make_ur10_urdf.py", "--check"], cwd=DEFAULT_URDF.parent.parent,
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.count("up to date") == len(DH_TABLES)
+
+
+def test_check_reports_a_stale_urdf(tmp_path):
+    for name, dh in DH_TABLES.items():
+        (tmp_path / f"{name}.urdf").write_text(dh_to_urdf(dh, name))
+    (tmp_path / "ur5.urdf").write_text(dh_to_urdf(DH_TABLES["ur5"], "ur5").replace("0.39225", "0.3922"))
+    r = subprocess.run([sys.executable, "scripts/make_ur10_urdf.py", "--check", "--dir", str(tmp_path)],
+                       cwd=DEFAULT_URDF.parent.parent, capture_output=True, text=True)
+    assert r.returncode == 1 and "ur5.urdf: STALE" in r.stdout and r.stdout.count("up to date") == len(DH_TABLES) - 1
 
 
 def test_tilted_axis_and_fixed_joints_match_pytorch_kinematics(tmp_path):
@@ -95,7 +108,7 @@ def test_fk_rejects_bad_input(robot, bad, match):
 
 
 def test_missing_urdf(tmp_path):
-    with pytest.raises(ValueError, match="urdf_path .*does not exist"):
+    with pytest.raises(ValueError, match="urdf .*nope.urdf' does not exist and is not a shipped robot"):
         load_robot(tmp_path / "nope.urdf")
 
 

@@ -3,7 +3,6 @@
 import pytest
 import torch
 
-from ur10fd.config.schema import TrainConfig
 from ur10fd.jobs.entry import check_overrides
 from ur10fd.learn.data import FixedBatches
 from ur10fd.learn.models import build_model

@@ -12,7 +12,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from ur10fd import jobs
-from ur10fd.config.schema import TrainConfig, register_schema, validate
+from ur10fd.config.schema import register_schema, validate
 from ur10fd.io import checkpoint
 from ur10fd.jobs.entry import check_overrides
 from ur10fd.learn.optim import TrainGDX

@@ -32,6 +32,7 @@ from typing import Sequence
 import torch
 
 from ur10fd.sim.faults import joint_mask
+from ur10fd.sim.rotations import invert_pose, matrix_to_rotvec, pose_vector_to_matrix, rotvec_to_matrix
 from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import Trajectory
 
@@ -40,57 +41,6 @@ DELIMITERS = {"comma": ",", "space": " "}
 
 # --------------------------------------------------------------------------------------------
 # Rotation vectors (UR's pose convention), batched
-# --------------------------------------------------------------------------------------------
-def rotvec_to_matrix(r: torch.Tensor) -> torch.Tensor:
-    """(..., 3) rotation vectors (axis * angle, rad) -> (..., 3, 3) rotations (Rodrigues; a
-    second-order series below 1e-8 rad)."""
-    theta = torch.linalg.vector_norm(r, dim=-1, keepdim=True)[..., None]  # (..., 1, 1)
-    zero = torch.zeros_like(r[..., 0])
-    x, y, z = r.unbind(-1)
-    K = torch.stack((torch.stack((zero, -z, y), -1), torch.stack((z, zero, -x), -1),
-                     torch.stack((-y, x, zero), -1)), -2)
-    small = theta < 1e-8
-    safe = torch.where(small, torch.ones_like(theta), theta)
-    a = torch.where(small, 1 - theta**2 / 6, torch.sin(safe) / safe)
-    b = torch.where(small, 0.5 - theta**2 / 24, (1 - torch.cos(safe)) / safe**2)
-    eye = torch.eye(3, dtype=r.dtype).expand_as(K)
-    return eye + a * K + b * (K @ K)
-
-
-def matrix_to_rotvec(R: torch.Tensor) -> torch.Tensor:
-    """(..., 3, 3) rotations -> (..., 3) rotation vectors, angle in [0, pi] (as UR reports)."""
-    from pytorch_kinematics.transforms import matrix_to_quaternion
-
-    q = matrix_to_quaternion(R)  # w-first
-    q = torch.where(q[..., :1] < 0, -q, q)
-    w, xyz = q[..., :1], q[..., 1:]
-    s = torch.linalg.vector_norm(xyz, dim=-1, keepdim=True)
-    angle = 2 * torch.atan2(s, w)
-    small = s < 1e-12
-    scale = torch.where(small, 2 / w, angle / torch.where(small, torch.ones_like(s), s))
-    return xyz * scale
-
-
-def pose_vector_to_matrix(v: torch.Tensor) -> torch.Tensor:
-    """(..., 6) ``[x, y, z, rx, ry, rz]`` -> (..., 4, 4) homogeneous."""
-    T = torch.zeros(*v.shape[:-1], 4, 4, dtype=v.dtype)
-    T[..., :3, :3] = rotvec_to_matrix(v[..., 3:])
-    T[..., :3, 3] = v[..., :3]
-    T[..., 3, 3] = 1.0
-    return T
-
-
-def _invert(T: torch.Tensor) -> torch.Tensor:
-    R, p = T[..., :3, :3], T[..., :3, 3:]
-    out = torch.zeros_like(T)
-    out[..., :3, :3] = R.transpose(-1, -2)
-    out[..., :3, 3:] = -R.transpose(-1, -2) @ p
-    out[..., 3, 3] = 1.0
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# Reading
 # --------------------------------------------------------------------------------------------
 @dataclass
 class RobotLog:
@@ -210,7 +160,7 @@ def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
     T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
     B = pose_vector_to_matrix(torch.tensor(base, dtype=torch.float64))
     tool = pose_vector_to_matrix(torch.tensor(tcp, dtype=torch.float64))
-    T = B @ T @ _invert(tool)
+    T = B @ T @ invert_pose(tool)
     return RobotLog(str(path), t, q, T, header, "comma" if delim == "," else "space")
 
 
@@ -236,7 +186,7 @@ def simulate_log(path: str | Path, plant: Plant, trajectory: Trajectory, sample_
     t, q_cmd, q_act, T = s.t_s, s.q_cmd_rad, s.q_true_rad, s.pose.to(torch.float64)
     B = pose_vector_to_matrix(torch.tensor(list(base_offset), dtype=torch.float64))
     tool = pose_vector_to_matrix(torch.tensor(list(tcp_offset), dtype=torch.float64))
-    T_log = _invert(B) @ T @ tool
+    T_log = invert_pose(B) @ T @ tool
     pose = torch.cat((T_log[:, :3, 3], matrix_to_rotvec(T_log[:, :3, :3])), -1)
     dof = plant.dof
     cols = (["timestamp"] + [f"target_q_{j}" for j in range(dof)] + [f"actual_q_{j}" for j in range(dof)]

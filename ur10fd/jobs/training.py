@@ -86,115 +86,138 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     torch.manual_seed(cfg.seed)
 
     sc = build_scenario(cfg)
-    robot, feats = sc.robot, sc.features
-    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, feats.name, seed=cfg.seed)
-    tr, va, te = stratified_split(ds.y, cfg.data.train_fraction, cfg.data.val_fraction, seed=cfg.seed)
-    for part, idx in (("train", tr), ("validation", va), ("test", te)):
-        if len(torch.unique(ds.y[idx])) < len(torch.unique(ds.y)):
-            raise ValueError(f"freq={cfg.freq} gives {len(ds) // len(torch.unique(ds.y))} samples per class: the {part} "
-                             "split misses a class; raise freq or trajectory.duration_s")
+    ds, (tr, va, te) = _split_data(cfg, sc)
+    feats = sc.features
     scaler = MinMaxScaler.from_state_dict(ckpt["scaler"]) if ckpt else MinMaxScaler(feature_names=feats.names).fit(ds.X[tr])
     U = scaler(ds.X).to(torch.float32)
     learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
-    task, model, optimizer, scheduler = learner.task, learner.model, learner.optimizer, learner.scheduler
-    Y = task.targets(ds.mask)
-    n_classes = learner.n_outputs
-    batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
-    if cfg.data.n_batches and cfg.data.source == "fixed" and not cfg.optim.full_batch:
-        batch_size = math.ceil(len(tr) / cfg.data.n_batches)
-    if cfg.data.source == "fixed":
-        source = FixedBatches(U[tr], Y[tr], n_classes, batch_size=batch_size, seed=cfg.seed + 1)
-    else:
-        source = OnTheFlyBatches(sc.plant(torch.float32), sc.trajectory, scaler, feats.name, batch_size or 1024,
-                                 cfg.data.batches_per_epoch, seed=cfg.seed + 1, task=task)
-    model_kwargs = learner.model_kwargs
-
+    Y = learner.task.targets(ds.mask)
+    source = _batch_source(cfg, sc, scaler, U[tr], Y[tr], learner)
     tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
-    ckpt_dir = out_dir / "checkpoints"
-    plain_cfg = to_plain(cfg)
-    source_cfg = OmegaConf.to_container(cfg, resolve=False)  # fault_deg= etc. still feed the fault on evaluation
-
-    def make_ckpt(which: str) -> dict:
-        state = trainer.best_model_state if which == "best" else model.state_dict()
-        return {"format_version": checkpoint.FORMAT_VERSION, "ur10fd_version": __version__, "epoch": trainer.epoch,
-                "weights": which,
-                "model": {"name": cfg.model.name, "kwargs": model_kwargs, "in_features": feats.dim,
-                          "n_classes": n_classes, "state": state},
-                "optimizer": optimizer.state_dict(), "trainer": trainer.state_dict(),
-                "scheduler": None if scheduler is None else scheduler.state_dict(),
-                "rng": checkpoint.rng_state(source.state_dict()), "config": plain_cfg,
-                "config_unresolved": source_cfg,
-                "scaler": scaler.state_dict(), "feature_names": list(feats.names),
-                "class_names": task.output_names(robot.dof),
-                "robot": {"name": robot.name, "dof": robot.dof, "joint_names": robot.joint_names}}
-
-    every = cfg.trainer.checkpoint_every
+    saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
 
     def on_epoch(record: dict) -> None:
         tb.epoch(record)
-        if record["epoch"] % every == 0:
-            checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
+        if record["epoch"] % cfg.trainer.checkpoint_every == 0:
+            saver.save("last")
 
     progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
-    trainer = Trainer(model, optimizer, source, U[va], Y[va], cfg.trainer.max_epochs, cfg.trainer.patience,
-                      on_epoch=on_epoch, progress=progress, scheduler=scheduler,
-                      loss_scale=1.0 / n_classes if cfg.optim.perf == "element" else 1.0, task=task)
+    trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
+                      cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
+                      loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0, task=learner.task)
+    saver.trainer = trainer
     if ckpt is not None:
-        model.load_state_dict(ckpt["model"]["state"])
-        optimizer.load_state_dict(ckpt["optimizer"])
-        if scheduler is not None:
-            scheduler.load_state_dict(ckpt["scheduler"])
-            scheduler.T_max = cfg.trainer.max_epochs  # a larger budget stretches the cosine, not restarts it
-        trainer.load_state_dict(ckpt["trainer"])
-        trainer.stopped_early = trainer.bad_epochs >= trainer.patience
-        checkpoint.set_rng_state(ckpt["rng"])
-        source.load_state_dict(ckpt["rng"]["source"])
-        log.info("resumed from %s at epoch %d", cfg.resume, trainer.epoch)
+        _restore(ckpt, cfg, learner, trainer, source)
+    _fit(trainer, saver, tb)
+    learner.model.eval()
+    with torch.no_grad():
+        logits_va, logits_te = learner.model(U[va]), learner.model(U[te])
+    names = learner.task.output_names(sc.robot.dof)
+    m_val, m_test = learner.task.scores(logits_va, Y[va]), learner.task.scores(logits_te, Y[te])
+    result = {
+        "status": "completed", "val": m_val, "test": m_test,
+        "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
+        "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
+        "wall_time_s": time.perf_counter() - t0,
+        "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
+        "class_names": names, "feature_names": list(feats.names), "config": saver.plain_cfg,
+        "output_dir": str(out_dir), "ur10fd_version": __version__,
+    }
+    _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y[te], m_val, m_test, names, out_dir)
+    result["wall_time_s"] = time.perf_counter() - t0
+    write_json(out_dir / "metrics.json", result)
+    return result
+
+
+def _split_data(cfg: DictConfig, sc) -> tuple:
+    """The scenario's data set and its stratified split; refuses a split that misses a class."""
+    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, sc.features.name, seed=cfg.seed)
+    parts = stratified_split(ds.y, cfg.data.train_fraction, cfg.data.val_fraction, seed=cfg.seed)
+    n_classes = len(torch.unique(ds.y))
+    for part, idx in zip(("train", "validation", "test"), parts):
+        if len(torch.unique(ds.y[idx])) < n_classes:
+            raise ValueError(f"freq={cfg.freq} gives {len(ds) // n_classes} samples per class: the {part} "
+                             "split misses a class; raise freq or trajectory.duration_s")
+    return ds, parts
+
+
+def _batch_source(cfg: DictConfig, sc, scaler: MinMaxScaler, U_train, Y_train, learner):
+    """The trainer's batches: the fixed train split (the study's), or fresh plant samples."""
+    batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
+    if cfg.data.n_batches and cfg.data.source == "fixed" and not cfg.optim.full_batch:
+        batch_size = math.ceil(len(Y_train) / cfg.data.n_batches)
+    if cfg.data.source == "fixed":
+        return FixedBatches(U_train, Y_train, learner.n_outputs, batch_size=batch_size, seed=cfg.seed + 1)
+    return OnTheFlyBatches(sc.plant(torch.float32), sc.trajectory, scaler, sc.features.name, batch_size or 1024,
+                           cfg.data.batches_per_epoch, seed=cfg.seed + 1, task=learner.task)
+
+
+class _Checkpoints:
+    """Writes ``last.pt`` / ``best.pt``: everything a resume or a later experiment needs."""
+
+    def __init__(self, cfg: DictConfig, sc, learner, scaler: MinMaxScaler, source, ckpt_dir: Path):
+        self.learner, self.scaler, self.source, self.dir = learner, scaler, source, ckpt_dir
+        self.plain_cfg = to_plain(cfg)
+        self.source_cfg = OmegaConf.to_container(cfg, resolve=False)  # fault_deg= etc. still feed the fault
+        self.static = {"feature_names": list(sc.features.names), "class_names": learner.task.output_names(sc.robot.dof),
+                       "robot": {"name": sc.robot.name, "dof": sc.robot.dof, "joint_names": sc.robot.joint_names}}
+        self.in_features = sc.features.dim
+        self.trainer: Optional[Trainer] = None
+
+    def payload(self, which: str) -> dict:
+        lr, tr = self.learner, self.trainer
+        state = tr.best_model_state if which == "best" else lr.model.state_dict()
+        return {"format_version": checkpoint.FORMAT_VERSION, "ur10fd_version": __version__, "epoch": tr.epoch,
+                "weights": which,
+                "model": {"name": lr.model_name, "kwargs": lr.model_kwargs, "in_features": self.in_features,
+                          "n_classes": lr.n_outputs, "state": state},
+                "optimizer": lr.optimizer.state_dict(), "trainer": tr.state_dict(),
+                "scheduler": None if lr.scheduler is None else lr.scheduler.state_dict(),
+                "rng": checkpoint.rng_state(self.source.state_dict()), "config": self.plain_cfg,
+                "config_unresolved": self.source_cfg, "scaler": self.scaler.state_dict(), **self.static}
+
+    def save(self, which: str) -> None:
+        checkpoint.save_atomic(self.payload(which), self.dir / f"{which}.pt")
+
+
+def _restore(ckpt: dict, cfg: DictConfig, learner, trainer: Trainer, source) -> None:
+    """Continue exactly where ``ckpt`` stopped: weights, optimiser, schedule, trainer, every RNG."""
+    learner.model.load_state_dict(ckpt["model"]["state"])
+    learner.optimizer.load_state_dict(ckpt["optimizer"])
+    if learner.scheduler is not None:
+        learner.scheduler.load_state_dict(ckpt["scheduler"])
+        learner.scheduler.T_max = cfg.trainer.max_epochs  # a larger budget stretches the cosine, not restarts it
+    trainer.load_state_dict(ckpt["trainer"])
+    trainer.stopped_early = trainer.bad_epochs >= trainer.patience
+    checkpoint.set_rng_state(ckpt["rng"])
+    source.load_state_dict(ckpt["rng"]["source"])
+    log.info("resumed from %s at epoch %d", cfg.resume, trainer.epoch)
+
+
+def _fit(trainer: Trainer, saver: _Checkpoints, tb: TensorBoardRun) -> None:
+    """Train, then write ``last.pt`` and (best weights restored) ``best.pt``."""
     try:
         trainer.fit()
     except BaseException:
         # nothing already done is lost: between epochs the state is whole and is saved; inside an
         # epoch it is not, so last.pt keeps the last periodic checkpoint (an exact resume point)
         if not trainer.mid_epoch:
-            checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
+            saver.save("last")
         else:
             log.warning("interrupted inside epoch %d: %s keeps the last checkpoint written", trainer.epoch + 1,
-                        ckpt_dir / "last.pt")
+                        saver.dir / "last.pt")
         tb.close()
         raise
-    checkpoint.save_atomic(make_ckpt("last"), ckpt_dir / "last.pt")
+    saver.save("last")
     trainer.restore_best()
-    checkpoint.save_atomic(make_ckpt("best"), ckpt_dir / "best.pt")
+    saver.save("best")
 
-    model.eval()
-    with torch.no_grad():
-        logits_va, logits_te = model(U[va]), model(U[te])
-    m_val = task.scores(logits_va, Y[va])
-    m_test = task.scores(logits_te, Y[te])
-    names = task.output_names(robot.dof)
-    wall = time.perf_counter() - t0
-    result = {
-        "status": "completed",
-        "val": m_val,
-        "test": m_test,
-        "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
-        "epochs_run": trainer.epoch,
-        "best_epoch": trainer.best_epoch,
-        "stopped_early": trainer.stopped_early,
-        "wall_time_s": wall,
-        "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
-        "class_names": names,
-        "feature_names": list(feats.names),
-        "config": plain_cfg,
-        "output_dir": str(out_dir),
-        "ur10fd_version": __version__,
-    }
 
+def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, names, out_dir: Path) -> None:
     if cfg.trainer.figures or cfg.trainer.tensorboard:
-        fpr, tpr = roc_curves(logits_te, Y[te])
-        aucs = _per_class_auc(fpr, tpr)
+        fpr, tpr = roc_curves(logits_te, Y_te)
         figs = {"confusion_matrix": plots.confusion_figure(m_test["confusion_matrix"], names, "Test confusion matrix"),
-                "roc": plots.roc_figure(fpr, tpr, names, aucs, "Test one-vs-rest ROC"),
+                "roc": plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr), "Test one-vs-rest ROC"),
                 "curves": plots.curves_figure(trainer.history)}
         for tag, fig in figs.items():
             tb.figure(f"figures/{tag}", fig, trainer.epoch)
@@ -202,14 +225,11 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
                 plots.save(fig, out_dir / "figures" / f"{tag}.png")
             else:
                 plots.plt.close(fig)
-    tb.pr_curves(posteriors(logits_te.double()), Y[te], names, trainer.epoch)
+    tb.pr_curves(posteriors(logits_te.double()), Y_te, names, trainer.epoch)
     tb.hparams(_hparams(cfg), {f"hparam/test_{k}": float(m_test[k]) for k in
                                ("accuracy", "precision", "recall", "auroc", "cross_entropy")}
                | {"hparam/val_accuracy": float(m_val["accuracy"])})
     tb.close()
-    result["wall_time_s"] = time.perf_counter() - t0
-    write_json(out_dir / "metrics.json", result)
-    return result
 
 
 def _per_class_auc(fpr, tpr) -> list[float]:

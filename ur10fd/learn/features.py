@@ -13,6 +13,7 @@ from typing import Callable, Optional
 import torch
 
 from ur10fd.registry import Registry
+from ur10fd.sim.rotations import zyx_euler_deg
 
 FEATURES: Registry = Registry("feature kind")
 
@@ -50,15 +51,6 @@ def register_feature(name: str, names: tuple[str, ...], needs_nominal: bool = Fa
         return fn
 
     return deco
-
-
-def zyx_euler_deg(R: torch.Tensor) -> torch.Tensor:
-    """(..., 3, 3) rotation -> (..., 3) ZYX [roll, pitch, yaw] in degrees, as the study:
-    roll = atan2(r32, r33), pitch = atan2(-r31, sqrt(r11^2 + r21^2)), yaw = atan2(r21, r11)."""
-    roll = torch.atan2(R[..., 2, 1], R[..., 2, 2])
-    pitch = torch.atan2(-R[..., 2, 0], torch.sqrt(R[..., 0, 0] ** 2 + R[..., 1, 0] ** 2))
-    yaw = torch.atan2(R[..., 1, 0], R[..., 0, 0])
-    return torch.rad2deg(torch.stack((roll, pitch, yaw), dim=-1))
 
 
 @register_feature("pose_rpy", ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"))

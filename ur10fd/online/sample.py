@@ -11,55 +11,13 @@ import torch
 from ur10fd.io.checkpoint import Diagnoser
 from ur10fd.learn.features import FeatureKind, get_features
 from ur10fd.learn.models import ACTIVATIONS, FeedForward
+from ur10fd.sim.fk import SampleKinematics  # noqa: F401 (the per-sample kinematics, re-exported)
 from ur10fd.sim.kinematics import Robot
 
 
 # --------------------------------------------------------------------------------------------
 # Per-sample kinematics, features, normalisation, network, posteriors
 # --------------------------------------------------------------------------------------------
-class SampleKinematics:
-    """``robot.fk`` for one configuration: q (dof,) rad -> (4, 4) metres, float64.
-
-    The same product as :meth:`Robot.fk` (``C_0 Rz(q_1) C_1 ... Rz(q_n) C_n`` with the robot's
-    folded float64 constants) on preallocated 4x4 buffers. Checked against ``robot.fk`` at
-    construction (1e-12 m and 1e-12 on rotation entries).
-    """
-
-    def __init__(self, robot: Robot, check: bool = True):
-        self.robot = robot
-        self.dof = robot.dof
-        C = robot.folded_transforms.numpy()  # (dof + 1, 4, 4)
-        self._C = [np.ascontiguousarray(C[i]) for i in range(C.shape[0])]
-        self._Z = np.eye(4)
-        self._T = np.empty((4, 4))
-        self._tmp = np.empty((4, 4))
-        if check:
-            self._self_check()
-
-    def __call__(self, q_rad: np.ndarray) -> np.ndarray:
-        """q_rad (dof,) float64 -> (4, 4) base-to-tip pose (a view of an internal buffer, valid
-        until the next call)."""
-        T, tmp, Z, C = self._T, self._tmp, self._Z, self._C
-        np.copyto(T, C[0])
-        for i in range(self.dof):
-            c, s = math.cos(q_rad[i]), math.sin(q_rad[i])
-            Z[0, 0] = c
-            Z[0, 1] = -s
-            Z[1, 0] = s
-            Z[1, 1] = c
-            np.matmul(T, Z, out=tmp)
-            np.matmul(tmp, C[i + 1], out=T)
-        return T
-
-    def _self_check(self, n: int = 32) -> None:
-        g = torch.Generator().manual_seed(0)
-        q = (torch.rand(n, self.dof, generator=g, dtype=torch.float64) - 0.5) * 4 * math.pi
-        ref = self.robot.fk(q).numpy()
-        err = max(float(np.abs(self(q[k].numpy()) - ref[k]).max()) for k in range(n))
-        if err > 1e-12:
-            raise RuntimeError(f"per-sample kinematics differs from robot.fk by {err:.3g}; fix SampleKinematics")
-
-
 def _numpy_activation(name: str) -> Optional[Callable[[np.ndarray], None]]:
     """In-place NumPy version of a model activation, or None if there is none here."""
     if name == "tanh":
