@@ -33,6 +33,15 @@ class Registry(Generic[T]):
                 f"unknown {self.kind} {name!r}; allowed: {', '.join(sorted(self._items))}"
             ) from None
 
+    def build(self, name: str, *args, **params):
+        """The implementation ``name`` called with ``args`` and ``params``; a wrong parameter is a
+        one-line ``ValueError`` naming the kind."""
+        impl = self.get(name)
+        try:
+            return impl(*args, **params)
+        except TypeError as exc:
+            raise ValueError(f"{self.kind} {name!r}: {exc}") from None
+
     def names(self) -> list[str]:
         return sorted(self._items)
 

@@ -157,11 +157,9 @@ def build(group: str, node: DictConfig | dict, *runtime, **runtime_kw) -> Any:
     if not (inspect.isfunction(impl) or inspect.isclass(impl)):
         return impl if not kwargs else _refuse(group, name, kwargs)
     try:
-        return impl(*runtime, **runtime_kw, **kwargs)
+        return g.items().build(name, *runtime, **runtime_kw, **kwargs)
     except ValueError as exc:
         raise ValueError(_prefixed(group, name, str(exc), kwargs)) from None
-    except TypeError as exc:
-        raise ValueError(f"{group}={name}: {exc}") from None
 
 
 def _refuse(group: str, name: str, kwargs: dict):

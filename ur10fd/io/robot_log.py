@@ -81,38 +81,53 @@ def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"log {str(path)!r} does not exist")
-    delim_name = _get(fmt, "delimiter", "auto")
-    time_col = _get(fmt, "time_column", "timestamp")
-    q_prefix = _get(fmt, "q_columns", "target_q")
-    pose_prefix = _get(fmt, "pose_columns", "actual_TCP_pose")
     pose_format = _get(fmt, "pose_format", "rotvec")
-    unit = _get(fmt, "position_unit", "m")
-    tcp = list(_get(fmt, "tcp_offset", [0.0] * 6))
-    base = list(_get(fmt, "base_offset", [0.0] * 6))
-    n_pose = 6 if pose_format == "rotvec" else 7
-
+    time_col, pose_prefix = _get(fmt, "time_column", "timestamp"), _get(fmt, "pose_columns", "actual_TCP_pose")
+    wanted = ([time_col] + [f"{_get(fmt, 'q_columns', 'target_q')}_{j}" for j in range(dof)]
+              + [f"{pose_prefix}_{j}" for j in range(6 if pose_format == "rotvec" else 7)])
     with open(path, newline="", encoding="utf-8-sig") as fh:  # utf-8-sig: a spreadsheet's BOM is not part of the header
         lines = fh.read().splitlines()
+    first, header, split = _header(path, lines, wanted, _get(fmt, "delimiter", "auto"))
+    data = _rows(path, lines, first, header, split, wanted)
+    pv = data[:, 1 + dof:]
+    pos = pv[:, :3] * (1e-3 if _get(fmt, "position_unit", "m") == "mm" else 1.0)
+    R = _rotations(path, pv, pose_format, pose_prefix, first)
+    T = torch.zeros(data.shape[0], 4, 4, dtype=torch.float64)
+    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
+    B = pose_vector_to_matrix(torch.tensor(list(_get(fmt, "base_offset", [0.0] * 6)), dtype=torch.float64))
+    tool = pose_vector_to_matrix(torch.tensor(list(_get(fmt, "tcp_offset", [0.0] * 6)), dtype=torch.float64))
+    T = B @ T @ invert_pose(tool)
+    return RobotLog(str(path), data[:, 0], data[:, 1:1 + dof], T, header, "comma" if split.delim == "," else "space")
+
+
+class _Splitter:
+    def __init__(self, delim: str):
+        self.delim = delim
+
+    def __call__(self, ln: str) -> list[str]:
+        return [c.strip() for c in ln.split(",")] if self.delim == "," else ln.split()
+
+
+def _header(path: Path, lines: list[str], wanted: list[str], delim_name: str) -> tuple[int, list[str], _Splitter]:
+    """(index of the header line, its columns, the line splitter); refuses missing columns."""
     first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if first is None:
-        raise ValueError(f"{path}: empty log; expected a header line with {time_col!r}")
-    header_line = lines[first]
-    if delim_name == "auto":
-        delim = "," if "," in header_line else " "
-    else:
-        delim = DELIMITERS[delim_name]
-
-    def split(ln: str) -> list[str]:
-        return [c.strip() for c in ln.split(",")] if delim == "," else ln.split()
-
-    header = split(header_line)
-    wanted = [time_col] + [f"{q_prefix}_{j}" for j in range(dof)] + [f"{pose_prefix}_{j}" for j in range(n_pose)]
+        raise ValueError(f"{path}: empty log; expected a header line with {wanted[0]!r}")
+    delim = ("," if "," in lines[first] else " ") if delim_name == "auto" else DELIMITERS[delim_name]
+    split = _Splitter(delim)
+    header = split(lines[first])
     missing = [c for c in wanted if c not in header]
     if missing:
         sep = "comma" if delim == "," else "space"
         raise ValueError(f"{path}: line {first + 1} (header, {sep}-separated): missing column(s) "
                          f"{', '.join(missing)}; found {len(header)} column(s): {', '.join(header[:8])}"
                          f"{' ...' if len(header) > 8 else ''}")
+    return first, header, split
+
+
+def _rows(path: Path, lines: list[str], first: int, header: list[str], split: _Splitter,
+          wanted: list[str]) -> torch.Tensor:
+    """(N, len(wanted)) float64 of the data lines; every cell finite, time increasing."""
     idx = [header.index(c) for c in wanted]
     rows: list[list[float]] = []
     prev_t = -math.inf
@@ -132,36 +147,29 @@ def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
                 raise ValueError(f"{path}: line {lineno}, column {c!r}: {cells[i]!r} is not finite (NaN or inf)")
             vals.append(v)
         if vals[0] <= prev_t:
-            raise ValueError(f"{path}: line {lineno}, column {time_col!r}: time {vals[0]!r} s does not increase "
+            raise ValueError(f"{path}: line {lineno}, column {wanted[0]!r}: time {vals[0]!r} s does not increase "
                              f"(previous line: {prev_t!r} s)")
         prev_t = vals[0]
         rows.append(vals)
     if len(rows) < 2:
         raise ValueError(f"{path}: {len(rows)} data line(s); a log needs at least 2")
-    data = torch.tensor(rows, dtype=torch.float64)
-    t = data[:, 0]
-    q = data[:, 1:1 + dof]
-    pv = data[:, 1 + dof:]
-    pos = pv[:, :3] * (1e-3 if unit == "mm" else 1.0)
-    if pose_format == "rotvec":
-        R = rotvec_to_matrix(pv[:, 3:6])
-    else:
-        from pytorch_kinematics.transforms import quaternion_to_matrix
+    return torch.tensor(rows, dtype=torch.float64)
 
-        quat = pv[:, 3:7] if pose_format == "quat_wxyz" else pv[:, [6, 3, 4, 5]]
-        norm = torch.linalg.vector_norm(quat, dim=-1)
-        bad = torch.nonzero((norm - 1).abs() > 1e-3).flatten()
-        if bad.numel():
-            k = int(bad[0])
-            raise ValueError(f"{path}: line {first + 2 + k}, columns {pose_prefix}_3..6: quaternion norm "
-                             f"{float(norm[k]):.4g} is not 1")
-        R = quaternion_to_matrix(quat / norm[:, None])
-    T = torch.zeros(len(rows), 4, 4, dtype=torch.float64)
-    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
-    B = pose_vector_to_matrix(torch.tensor(base, dtype=torch.float64))
-    tool = pose_vector_to_matrix(torch.tensor(tcp, dtype=torch.float64))
-    T = B @ T @ invert_pose(tool)
-    return RobotLog(str(path), t, q, T, header, "comma" if delim == "," else "space")
+
+def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_prefix: str, first: int) -> torch.Tensor:
+    """(N, 3, 3) rotations of the pose columns (a rotation vector or a unit quaternion)."""
+    if pose_format == "rotvec":
+        return rotvec_to_matrix(pv[:, 3:6])
+    from pytorch_kinematics.transforms import quaternion_to_matrix
+
+    quat = pv[:, 3:7] if pose_format == "quat_wxyz" else pv[:, [6, 3, 4, 5]]
+    norm = torch.linalg.vector_norm(quat, dim=-1)
+    bad = torch.nonzero((norm - 1).abs() > 1e-3).flatten()
+    if bad.numel():
+        k = int(bad[0])
+        raise ValueError(f"{path}: line {first + 2 + k}, columns {pose_prefix}_3..6: quaternion norm "
+                         f"{float(norm[k]):.4g} is not 1")
+    return quaternion_to_matrix(quat / norm[:, None])
 
 
 # --------------------------------------------------------------------------------------------

@@ -73,11 +73,7 @@ FaultSpec = Offset
 
 def make_fault(kind: str = "offset", **params) -> Fault:
     """A registered fault kind by name with its parameters (one-line ``ValueError`` otherwise)."""
-    cls = FAULT_KINDS.get(kind)
-    try:
-        return cls(**params)
-    except TypeError as exc:
-        raise ValueError(f"fault kind {kind!r}: {exc}") from None
+    return FAULT_KINDS.build(kind, **params)
 
 
 JointsLike = Union[int, Sequence[int], torch.Tensor]

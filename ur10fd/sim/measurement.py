@@ -39,8 +39,4 @@ class Exact(Measurement):
 
 def make_measurement(kind: str = "exact", **params) -> Measurement:
     """A registered measurement kind by name with its parameters (one-line ``ValueError`` otherwise)."""
-    cls = MEASUREMENTS.get(kind)
-    try:
-        return cls(**params)
-    except TypeError as exc:
-        raise ValueError(f"measurement kind {kind!r}: {exc}") from None
+    return MEASUREMENTS.build(kind, **params)

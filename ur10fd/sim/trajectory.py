@@ -84,9 +84,5 @@ class Linear(Trajectory):
 
 
 def make_trajectory(kind: str = "linear", **params) -> Trajectory:
-    """Build a registered trajectory kind by name with its parameters."""
-    cls = TRAJECTORIES.get(kind)
-    try:
-        return cls(**params)
-    except TypeError as exc:
-        raise ValueError(f"trajectory kind {kind!r}: {exc}") from None
+    """A registered trajectory kind by name with its parameters (one-line ``ValueError`` otherwise)."""
+    return TRAJECTORIES.build(kind, **params)
