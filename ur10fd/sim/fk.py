@@ -151,8 +151,12 @@ class FkProgram:
         twin = self.__dict__.get("_twin")
         if twin is None:
             twin = self._twin = SampleKinematics(consts64=self._consts64, check=False)
-        q = q_rad.detach().to(torch.float64).numpy()
-        return torch.from_numpy(np.stack([twin(q[k]).copy() for k in range(q.shape[0])])).to(q_rad.dtype)
+        f64 = q_rad.dtype == torch.float64
+        q = q_rad.numpy() if f64 else q_rad.numpy().astype(np.float64)  # numpy's casts cost less than torch's
+        T = np.empty((q.shape[0], 4, 4))
+        for k in range(q.shape[0]):
+            T[k] = twin(q[k])
+        return torch.from_numpy(T if f64 else T.astype(np.float32))
 
 
 class SampleKinematics:

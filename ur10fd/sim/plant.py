@@ -40,6 +40,7 @@ class PlantSamples:
     q_true_rad: torch.Tensor
     pose: torch.Tensor
     mask: torch.Tensor
+    known_label: Optional[torch.Tensor] = None  # the single-fault class, where the plant drew it
 
     def __len__(self) -> int:
         return self.t_s.shape[0]
@@ -47,7 +48,7 @@ class PlantSamples:
     @property
     def label(self) -> torch.Tensor:
         """(N,) int64 single-fault class: 0 = no fault, j = joint j (raises if several are faulty)."""
-        return label_from_mask(self.mask)
+        return self.known_label if self.known_label is not None else label_from_mask(self.mask)
 
 
 class Plant:
@@ -103,7 +104,10 @@ class Plant:
             y = pool[torch.randint(0, len(pool), (n,), generator=generator)]
         t = torch.rand(n, generator=generator, dtype=torch.float64) * trajectory.duration_s
         faulty = torch.nn.functional.one_hot(y, self.dof + 1)[:, 1:].bool()  # class j -> joint j
-        return self.run(t, trajectory.q_rad(t), faulty, generator)
+        s = self.run(t, trajectory.q_rad(t), faulty, generator)
+        if self.fault.onset_s <= 0:  # every drawn fault acts: the drawn class is the label
+            s.known_label = y
+        return s
 
     def _check_dof(self, trajectory: Trajectory) -> None:
         if trajectory.dof != self.dof:
