@@ -52,6 +52,7 @@ class MonitorConfig(ScenarioConfig):
     scopes: bool = True  # write scopes.png
     fast: bool = True  # per-sample NumPy stages (checked against the batched ones); false: batched stages on one sample
     threads: int = 1  # torch intra-op threads; 0 leaves torch's default
+    overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
 
 
 def _fail(key: str, value: Any, allowed: str) -> None:

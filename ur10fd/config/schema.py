@@ -73,6 +73,7 @@ class TrainConfig(ScenarioConfig):
     data: DataConfig = field(default_factory=DataConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     resume: Optional[str] = None  # path to a last.pt to continue
+    overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
     tag: str = ""  # a free label (the protocol's name in experiments/), carried into metrics.json
 
 
@@ -86,6 +87,7 @@ class EvalConfig(ScenarioConfig):
     which: str = "best"  # best | last weights of a ur10fd checkpoint
     split: str = "all"  # all: the whole scenario data set (the study's Table VI); test: the training split's test part
     figures: bool = True
+    overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
 
 
 @dataclass
@@ -94,6 +96,7 @@ class ExportConfig:
     out_dir: Optional[str] = None  # null: Hydra's run directory
     opset: int = 17
     check: bool = True  # compare the files' outputs with the checkpoint's (onnxruntime for ONNX)
+    overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
 
 
 def epochs_for_rate(base_epochs, base_hz, hz) -> int:
