@@ -57,8 +57,62 @@ def build_scenario(cfg: DictConfig) -> Scenario:
     if traj.dof != robot.dof:
         raise ValueError(f"trajectory has {traj.dof} joints but robot {robot.name!r} ({cfg.robot.urdf}) has {robot.dof}: "
                          f"give trajectory.start_deg and end_deg {robot.dof} values each")
-    return Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
-                    build("features", cfg.features), float(cfg.freq))
+    sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
+                  build("features", cfg.features), float(cfg.freq))
+    check_meaningful(sc)
+    return sc
+
+
+def check_meaningful(sc: Scenario) -> None:
+    """Refuse a scenario whose numbers cannot mean what they say: a disturbance at or above the
+    Nyquist rate of the sampling clock, a fault that starts after the motion has ended."""
+    nyquist = sc.sample_hz / 2
+    if sc.fault.highest_hz >= nyquist:
+        raise ValueError(f"disturbance.freq_hz={sc.fault.highest_hz:g} is not allowed at freq={sc.sample_hz:g}: must be "
+                         f"below the Nyquist rate freq / 2 = {nyquist:g} Hz (raise freq or lower the frequency)")
+    if not sc.fault.onset_s < sc.trajectory.duration_s:
+        raise ValueError(f"onset_s={sc.fault.onset_s:g} is not allowed: must be inside the scenario, "
+                         f"0 <= onset_s < trajectory.duration_s = {sc.trajectory.duration_s:g} s")
+
+
+#: Bytes a sample costs while a data set is built (commanded and true joints, the pose, the
+#: kinematics' working columns, raw and scaled features), a generous bound.
+_BYTES_PER_ROW = 1024
+
+
+def memory_budget_bytes(cfg) -> float:
+    """The configured ``memory_budget_gb`` in bytes; null: half the machine's memory."""
+    import os
+
+    gb = cfg.get("memory_budget_gb")
+    if gb is not None:
+        return float(gb) * 2 ** 30
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2 ** 30
+
+
+def check_memory(cfg, sc: Scenario, classes: int, what: str, extra_bytes: float = 0.0) -> None:
+    """Refuse, before allocating, a job whose data would not fit the memory budget: ``classes``
+    copies of the trajectory sampled at ``freq`` (plus ``extra_bytes``, e.g. a model's)."""
+    rows = classes * float(sc.trajectory.duration_s) * float(sc.sample_hz)  # a float: no overflow for 1e308 Hz
+    need = rows * _BYTES_PER_ROW + extra_bytes
+    budget = memory_budget_bytes(cfg)
+    if need > budget:
+        raise ValueError(f"freq={sc.sample_hz:g} x trajectory.duration_s={sc.trajectory.duration_s:g} gives {rows:.3g} "
+                         f"samples for {what} (about {need / 2 ** 30:.3g} GB) over the memory budget "
+                         f"memory_budget_gb={budget / 2 ** 30:.3g}: lower freq or trajectory.duration_s, or raise "
+                         "memory_budget_gb")
+
+
+def model_bytes(cfg, n_features: int, n_outputs: int) -> float:
+    """A bound on a fully connected model's training memory (weights, gradients, two Adam moments),
+    from its widths alone, before it is built."""
+    hidden = list(cfg.model.get("hidden") or [])
+    widths = [n_features, *[int(h) for h in hidden], n_outputs]
+    params = sum((a + 1) * b for a, b in zip(widths[:-1], widths[1:]))
+    return 4 * 8 * params
 
 
 @dataclass
@@ -76,10 +130,16 @@ class Learner:
 
 
 def build_learner(cfg: DictConfig, sc: Scenario) -> Learner:
+    """The task, the model (its size checked against the memory budget first), the optimiser and
+    the schedule."""
     from ur10fd.learn.optim import build_scheduler
 
     task: Task = build("task", cfg.task)
     n_outputs = task.n_outputs(sc.robot.dof)
+    need, budget = model_bytes(cfg, sc.features.dim, n_outputs), memory_budget_bytes(cfg)
+    if need > budget:
+        raise ValueError(f"model.hidden={list(cfg.model.get('hidden'))} needs about {need / 2 ** 30:.3g} GB to train, over "
+                         f"memory_budget_gb={budget / 2 ** 30:.3g}: narrow the model or raise memory_budget_gb")
     model = build("model", cfg.model, sc.features.dim, n_outputs)
     optimizer = build("optim", cfg.optim, model.parameters())
     scheduler = build_scheduler(cfg.optim.schedule, optimizer, cfg.trainer.max_epochs, cfg.optim.min_lr_ratio)

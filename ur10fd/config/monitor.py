@@ -66,7 +66,7 @@ def _num(v) -> bool:
 def validate(cfg: DictConfig | dict) -> None:
     """Every range check on a composed monitor config; the first failure raises a one-line
     ``ValueError`` naming the key."""
-    from ur10fd.config.build import build_scenario
+    from ur10fd.config.build import build_scenario, check_memory
     from ur10fd.config.schema import check_keys
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
@@ -74,7 +74,10 @@ def validate(cfg: DictConfig | dict) -> None:
         raise ValueError("checkpoint is required: checkpoint=NAME or PATH (study, a ur10fd .pt checkpoint or an exported .json)")
     resolve_checkpoint(c.checkpoint)
     check_keys(c)
-    dof = build_scenario(c).robot.dof
+    sc = build_scenario(c)
+    if not c.log:
+        check_memory(c, sc, 1, "the monitored motion")
+    dof = sc.robot.dof
     joint = OmegaConf.to_container(c.joint) if OmegaConf.is_config(c.joint) else c.joint
     items = joint if isinstance(joint, list) else [joint]
     if not items or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= dof for j in items) or (

@@ -36,6 +36,7 @@ class ScenarioConfig:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     onset_s: float = 0.0  # the fault acts from this time on, s
     seed: int = 0  # initialisation, split, batch order, measurement noise
+    memory_budget_gb: Optional[float] = None  # a job needing more memory is refused before it starts (null: half the machine's)
     robot: Any = MISSING
     trajectory: Any = MISSING
     fault: Any = MISSING
@@ -142,6 +143,7 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "disturbance.freq_hz": (_ge0, "a frequency >= 0 Hz"),
     "onset_s": (_ge0, "a time >= 0 s"),
     "seed": (lambda v: 0 <= v < 2 ** 63, "an integer in [0, 2^63)"),
+    "memory_budget_gb": (_gt0, "null (half the machine's memory) or a size > 0 GB"),
     "optim.schedule": _one_of("none", "cosine"),
     "optim.perf": _one_of("sample", "element"),
     "optim.min_lr_ratio": (lambda v: 0 < v <= 1, "a ratio in (0, 1]"),
@@ -151,8 +153,8 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "data.batch_size": (lambda v: v >= 1, "null (full batch) or an integer >= 1"),
     "data.batches_per_epoch": (lambda v: v >= 1, "an integer >= 1"),
     "data.n_batches": (lambda v: v >= 1, "null or an integer >= 1"),
-    "trainer.max_epochs": (lambda v: v >= 1, "an integer >= 1"),
-    "trainer.patience": (lambda v: v >= 1, "an integer >= 1"),
+    "trainer.max_epochs": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
+    "trainer.patience": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
     "trainer.progress": _one_of("auto", "bar", "log", "none"),
     "trainer.log_every": (lambda v: v >= 1, "an integer >= 1"),
     "trainer.threads": (lambda v: v >= 0, "an integer >= 0 (0: torch's default)"),
@@ -187,7 +189,7 @@ def validate(cfg: DictConfig | dict) -> None:
     """Every check of a composed training config, and one build of every component (robot,
     trajectory, fault, measurement, features, task, model, optimiser, schedule); the first problem
     raises a one-line ``ValueError`` naming the key."""
-    from ur10fd.config.build import build_learner, build_scenario
+    from ur10fd.config.build import build_learner, build_scenario, check_memory
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     check_keys(c)
@@ -201,6 +203,10 @@ def validate(cfg: DictConfig | dict) -> None:
             raise ValueError(f"resume={c.resume!r} is not allowed: must be an existing checkpoint file (…/checkpoints/last.pt)")
         return  # the run continues with its checkpoint's config, checked when it is loaded
     sc = build_scenario(c)
+    if sc.fault.is_null:
+        raise ValueError(f"fault_deg={c.fault_deg} is not allowed for training: with no offset and no disturbance every "
+                         "fault class is the healthy motion; give the fault a nonzero size")
+    check_memory(c, sc, sc.robot.dof + 1, "the data set")
     build_learner(c, sc)
 
 

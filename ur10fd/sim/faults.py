@@ -36,6 +36,16 @@ class Fault:
         """(...) bool: the fault acts at t_s (t >= onset)."""
         return t_s >= self.onset_s
 
+    @property
+    def is_null(self) -> bool:
+        """True if the fault never moves a joint (a faulty class would equal no fault)."""
+        return False
+
+    @property
+    def highest_hz(self) -> float:
+        """The highest frequency in the fault's signal, Hz (must stay below the sampling Nyquist rate)."""
+        return 0.0
+
 
 @FAULT_KINDS.register("offset")
 @dataclass(frozen=True)
@@ -57,6 +67,14 @@ class Offset(Fault):
     @property
     def kind(self) -> str:
         return "offset"
+
+    @property
+    def is_null(self) -> bool:
+        return self.offset_deg == 0.0 and self.amplitude_deg == 0.0
+
+    @property
+    def highest_hz(self) -> float:
+        return self.disturbance_hz if self.amplitude_deg > 0 else 0.0
 
     def delta_deg(self, t_s: torch.Tensor) -> torch.Tensor:
         t = t_s.to(torch.float64)
