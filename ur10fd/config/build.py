@@ -53,7 +53,7 @@ def build_scenario(cfg: DictConfig) -> Scenario:
     """The scenario of a config (``robot``, ``trajectory``, ``fault``, ``measurement``,
     ``features``, ``freq``)."""
     robot = build_robot(cfg.robot)
-    traj = build("trajectory", cfg.trajectory)
+    traj = build("trajectory", cfg.trajectory, robot=robot)
     if traj.dof != robot.dof:
         raise ValueError(f"trajectory has {traj.dof} joints but robot {robot.name!r} ({cfg.robot.urdf}) has {robot.dof}: "
                          f"give trajectory.start_deg and end_deg {robot.dof} values each")

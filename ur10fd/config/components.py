@@ -61,7 +61,7 @@ class RobotNode:
 
 
 GROUPS: dict[str, Group] = {
-    "trajectory": Group("ur10fd.sim.trajectory", "TRAJECTORIES"),
+    "trajectory": Group("ur10fd.sim.trajectory", "TRAJECTORIES", runtime=("robot",)),  # a motion may need the arm's limits
     "fault": Group("ur10fd.sim.faults", "FAULT_KINDS"),
     "measurement": Group("ur10fd.sim.measurement", "MEASUREMENTS"),
     "features": Group("ur10fd.learn.features", "FEATURES"),
@@ -156,6 +156,8 @@ def build(group: str, node: DictConfig | dict, *runtime, **runtime_kw) -> Any:
     kwargs = node_fields(group, node)
     if not (inspect.isfunction(impl) or inspect.isclass(impl)):
         return impl if not kwargs else _refuse(group, name, kwargs)
+    accepted = inspect.signature(impl).parameters
+    runtime_kw = {k: v for k, v in runtime_kw.items() if k in accepted}  # e.g. robot= only where it is taken
     try:
         return g.items().build(name, *runtime, **runtime_kw, **kwargs)
     except ValueError as exc:
