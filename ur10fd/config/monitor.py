@@ -20,7 +20,7 @@ from ur10fd.online import (
 
 @dataclass
 class RecordingConfig:
-    """How to read a robot log (``log=FILE``): see :mod:`ur10fd.rtde_log`."""
+    """How to read a robot log (``log=FILE``): see :mod:`ur10fd.io.robot_log`."""
 
     delimiter: str = "auto"  # auto | comma (ur_rtde) | space (UR's RTDE client)
     time_column: str = "timestamp"  # seconds
@@ -34,6 +34,9 @@ class RecordingConfig:
     # pose vector of the log's base frame in ur10fd's base frame (a tracker's frame, a mounting)
     base_offset: List[float] = field(default_factory=lambda: [0.0] * 6)
     labelled: bool = False  # the scenario keys joint / onset_s state the log's ground truth
+    time_unit: str = "s"  # s | ms | us | ns: the time column's unit
+    gap_factor: float = 5.0  # a time step longer than this many median periods is a gap (flagged, not refused)
+    max_line_bytes: int = 65536  # a longer line is refused (a UR log line with 100 columns is ~2 KB)
 
 
 @dataclass
@@ -92,6 +95,12 @@ def validate(cfg: DictConfig | dict) -> None:
         _fail("recording.pose_format", r.pose_format, "one of rotvec, quat_wxyz, quat_xyzw")
     if r.position_unit not in ("m", "mm"):
         _fail("recording.position_unit", r.position_unit, "one of m, mm")
+    if r.time_unit not in ("s", "ms", "us", "ns"):
+        _fail("recording.time_unit", r.time_unit, "one of s, ms, us, ns")
+    if not _num(r.gap_factor) or r.gap_factor <= 1:
+        _fail("recording.gap_factor", r.gap_factor, "a factor > 1 (median periods)")
+    if not 1 <= r.max_line_bytes <= 2 ** 30:
+        _fail("recording.max_line_bytes", r.max_line_bytes, "an integer in 1..2^30")
     for key in ("tcp_offset", "base_offset"):
         v = list(r[key])
         if len(v) != 6 or not all(_num(x) for x in v):

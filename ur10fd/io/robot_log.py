@@ -4,7 +4,7 @@ Both write one header line of column names then one line per sample, vectors spr
 ``<name>_0 .. <name>_k`` columns: ``ur_rtde``'s ``RTDEReceiveInterface.startFileRecording`` with
 commas, UR's own RTDE client (``record.py``, ``csv_writer``) with spaces. The monitor takes
 
-- the time from ``timestamp`` (seconds, strictly increasing),
+- the time from ``timestamp`` (seconds, strictly increasing; or ``time_unit`` ms, us, ns),
 - the commanded joints from ``target_q_0..5`` (rad),
 - the measured pose from ``actual_TCP_pose_0..5`` (x, y, z in m and a rotation vector in rad),
   or from another column set (an external tracker) with its own format: ``rotvec``,
@@ -18,17 +18,30 @@ The pose is brought to the frame the network was trained in (ur10fd's base -> to
 ``T = base_offset @ T_log @ inverse(tcp_offset)``, both pose vectors ``[x, y, z m, rx, ry, rz]``,
 identity by default.
 
+A log is read one line at a time (a line longer than :data:`MAX_LINE_BYTES` is refused before it
+is read whole, the data lines are bounded by :data:`MAX_ROWS`) and checked for what a log from the
+wrong recorder or with the wrong settings looks like: a byte that is not UTF-8, positions beyond
+the arm's reach (mm read as m) or all within a few mm (m read as mm), a median period outside
+1 Hz .. 10 kHz (ms, us or ns read as s), a rotation vector longer than 2 pi (degrees). Each
+refusal is one ``ValueError`` line naming the file (and the line, the column or the key to set).
+A gap in time (a step longer than ``gap_factor`` median periods) is recorded, not refused:
+:attr:`RobotLog.gaps`, :meth:`RobotLog.gap_spanning`.
+
 :func:`simulate_log` writes such a log from a scenario, through the package's own stages
 (trajectory -> fault injection -> ``robot.fk`` of the faulted joints), so tests need no robot.
 """
 
 from __future__ import annotations
 
+import io
 import math
-from dataclasses import dataclass
+import re
+from array import array
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, List, NamedTuple, Optional, Sequence
 
+import numpy as np
 import torch
 
 from ur10fd.sim.faults import joint_mask
@@ -37,15 +50,54 @@ from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import Trajectory
 
 DELIMITERS = {"comma": ",", "space": " "}
+POSE_FORMATS = ("rotvec", "quat_wxyz", "quat_xyzw")
+#: ``recording.position_unit``: metres per unit
+POSITION_UNITS = {"m": 1.0, "mm": 1e-3}
+#: ``recording.time_unit``: ticks per second
+TIME_UNITS = {"s": 1.0, "ms": 1e3, "us": 1e6, "ns": 1e9}
+
+#: Longest line read (bytes, line ending excluded; ``recording.max_line_bytes``): a UR log line of
+#: 100 columns is ~2 KB; a longer line is refused before it is read whole.
+MAX_LINE_BYTES = 64 * 1024
+#: Most data lines read: 5.5 h at 500 Hz, ~1 GB of parsed numbers for the monitor's 13 columns.
+MAX_ROWS = 10_000_000
+#: A time step longer than this many median periods is a gap (``recording.gap_factor``).
+GAP_FACTOR = 5.0
+#: Median sample periods a robot log can have (s): 10 kHz .. 1 Hz; UR controllers record at
+#: 125 Hz (CB3) or 500 Hz (e-Series). Outside it the time unit is wrong (``recording.time_unit``).
+PERIOD_RANGE_S = (1e-4, 1.0)
+#: Without ``reach_m``, a position farther than this from the robot base (m) is refused.
+MAX_POSITION_M = 5.0
+#: With ``reach_m``, a position farther than ``REACH_MARGIN * reach_m`` is refused.
+REACH_MARGIN = 1.5
+#: With ``position_unit=mm``, a log whose positions all lie within this many units of its origin
+#: is in metres.
+MIN_POSITION_MM = 5.0
+#: A rotation vector (rad) longer than this is not one (any rotation has one of norm <= pi).
+MAX_ROTVEC_RAD = 2 * math.pi + 1e-6
+
+_BOM = b"\xef\xbb\xbf"
+_NOT_UTF8 = re.compile("[\udc80-\udcff]")  # the bytes surrogateescape could not decode
 
 
-# --------------------------------------------------------------------------------------------
-# Rotation vectors (UR's pose convention), batched
-# --------------------------------------------------------------------------------------------
+class Gap(NamedTuple):
+    """A gap in a log's time stamps: no sample between row ``index - 1`` and row ``index``."""
+
+    index: int  # row (0-based, as in RobotLog.t_s) of the first sample after the gap
+    t_before_s: float  # time of the last sample before it (s, as recorded)
+    t_after_s: float  # time of the first sample after it
+    length_s: float  # t_after_s - t_before_s
+
+
 @dataclass
 class RobotLog:
-    """A recorded log. t_s (N,) seconds as recorded; q_cmd_rad (N, dof); pose (N, 4, 4) metres in
-    ur10fd's base -> tool0 frame (offsets applied); float64."""
+    """A recorded log. t_s (N,) seconds as recorded (``recording.time_unit`` applied); q_cmd_rad
+    (N, dof); pose (N, 4, 4) metres in ur10fd's base -> tool0 frame (offsets applied); float64.
+
+    ``gaps``: every time step longer than ``gap_factor`` median periods, as :class:`Gap` tuples
+    ``(index, t_before_s, t_after_s, length_s)`` in row order (empty for a regular log); such a log
+    is read, not refused: a detection delay or a window that spans a gap is not the diagnoser's
+    (:meth:`gap_spanning`). ``period_s``: the median time step (s)."""
 
     path: str
     t_s: torch.Tensor
@@ -53,12 +105,24 @@ class RobotLog:
     pose: torch.Tensor
     columns: list
     delimiter: str
+    gaps: List[Gap] = field(default_factory=list)
+    period_s: float = float("nan")
+    time_unit: str = "s"
 
     @property
     def sample_hz(self) -> float:
-        """Mean rate of the time stamps."""
+        """Mean rate of the time stamps (gaps included; ``1 / period_s`` is the median rate)."""
         n = self.t_s.shape[0]
         return float((n - 1) / (self.t_s[-1] - self.t_s[0])) if n > 1 else float("nan")
+
+    def gap_spanning(self, t0_s: float, t1_s: float, relative: bool = False) -> Optional[Gap]:
+        """The first gap that the interval ``[t0_s, t1_s]`` overlaps (a time without samples inside
+        it), or None. Times as recorded, or from the first sample with ``relative=True`` (the
+        monitor's time, :class:`ur10fd.online.sources.PoseLogSource`)."""
+        lo, hi = sorted((float(t0_s), float(t1_s)))
+        if relative and len(self):
+            lo, hi = lo + float(self.t_s[0]), hi + float(self.t_s[0])
+        return next((g for g in self.gaps if g.t_before_s < hi and g.t_after_s > lo), None)
 
     def __len__(self) -> int:
         return self.t_s.shape[0]
@@ -72,32 +136,122 @@ def _get(fmt, key, default):
     return getattr(fmt, key, default)
 
 
-def read_log(path: str | Path, fmt=None, dof: int = 6) -> RobotLog:
+def _choice(key: str, value, allowed) -> str:
+    if value not in allowed:
+        raise ValueError(f"recording.{key}={value!r} is not allowed: must be one of {', '.join(allowed)}")
+    return value
+
+
+def _number(key: str, value, low: float, allowed: str) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > low
+    if not ok:
+        raise ValueError(f"recording.{key}={value!r} is not allowed: must be {allowed}")
+    return value
+
+
+def _show(s: str, n: int = 40) -> str:
+    """A column name for a one-line message: as is if printable and short, else its repr."""
+    short = s if len(s) <= n else s[:n] + "..."
+    return short if short.isprintable() else repr(short)
+
+
+def _cell(s: str, n: int = 40) -> str:
+    """A cell for a one-line message: its repr, cut to ``n`` characters."""
+    return repr(s) if len(s) <= n else repr(s[:n]) + "..."
+
+
+def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] = None) -> RobotLog:
     """Read a ``ur_rtde`` (comma) or RTDE client (space) recording.
 
-    ``fmt``: a :class:`ur10fd.config.monitor.RecordingConfig` (or a dict / None for the defaults).
-    A bad log raises a one-line ``ValueError`` naming the file, the line and the column.
+    ``fmt``: a :class:`ur10fd.config.monitor.RecordingConfig` (or a dict / None for the defaults);
+    besides its keys, ``time_unit`` (s | ms | us | ns), ``gap_factor`` and ``max_line_bytes`` are read
+    if present. ``reach_m``: the arm's reach (UR10: 1.3 m); a position farther than 1.5 times it from
+    the base is refused (without it: farther than 5 m).
+
+    The file is read one line at a time, never more than :data:`MAX_LINE_BYTES` of a line. A bad log
+    raises a one-line ``ValueError`` naming the file and, where there is one, the line and the
+    column: a cell that is not a finite number, time that does not increase, a line too long, a byte
+    that is not UTF-8, positions in mm read as m (or m as mm), time in ms/us/ns read as s. A gap in
+    time is not refused: it is recorded in :attr:`RobotLog.gaps`.
     """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"log {str(path)!r} does not exist")
-    pose_format = _get(fmt, "pose_format", "rotvec")
+    delim_name = _choice("delimiter", _get(fmt, "delimiter", "auto"), ("auto", *DELIMITERS))
+    pose_format = _choice("pose_format", _get(fmt, "pose_format", "rotvec"), POSE_FORMATS)
+    pos_unit = _choice("position_unit", _get(fmt, "position_unit", "m"), tuple(POSITION_UNITS))
+    time_unit = _choice("time_unit", _get(fmt, "time_unit", "s"), tuple(TIME_UNITS))
+    gap_factor = _number("gap_factor", _get(fmt, "gap_factor", GAP_FACTOR), 1.0, "a number > 1 (median periods)")
+    max_line = _get(fmt, "max_line_bytes", MAX_LINE_BYTES)
+    if isinstance(max_line, bool) or not isinstance(max_line, int) or max_line < 1:
+        raise ValueError(f"recording.max_line_bytes={max_line!r} is not allowed: must be an integer >= 1")
+    if reach_m is not None:
+        _number("reach_m", reach_m, 0.0, "a reach > 0 m")
     time_col, pose_prefix = _get(fmt, "time_column", "timestamp"), _get(fmt, "pose_columns", "actual_TCP_pose")
     wanted = ([time_col] + [f"{_get(fmt, 'q_columns', 'target_q')}_{j}" for j in range(dof)]
               + [f"{pose_prefix}_{j}" for j in range(6 if pose_format == "rotvec" else 7)])
-    with open(path, newline="", encoding="utf-8-sig") as fh:  # utf-8-sig: a spreadsheet's BOM is not part of the header
-        lines = fh.read().splitlines()
-    first, header, split = _header(path, lines, wanted, _get(fmt, "delimiter", "auto"))
-    data = _rows(path, lines, first, header, split, wanted)
+    try:
+        with open(path, "rb") as raw:
+            bom = raw.read(3) == _BOM  # a spreadsheet's BOM is not part of the header
+            if not bom:
+                raw.seek(0)
+            with io.TextIOWrapper(raw, encoding="utf-8", errors="surrogateescape", newline="") as fh:
+                lines = _lines(path, fh, max_line, len(_BOM) if bom else 0)
+                header, split = _header(path, lines, wanted, delim_name)
+                data, line_no = _rows(path, lines, header, split, wanted, time_unit)
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read the log: {e.strerror or type(e).__name__}") from None
+    t_s = data[:, 0] if time_unit == "s" else data[:, 0] / TIME_UNITS[time_unit]
+    period, gaps = _timing(path, t_s, data[:, 0], time_col, time_unit, gap_factor)
     pv = data[:, 1 + dof:]
-    pos = pv[:, :3] * (1e-3 if _get(fmt, "position_unit", "m") == "mm" else 1.0)
-    R = _rotations(path, pv, pose_format, pose_prefix, first)
+    pos = pv[:, :3] * POSITION_UNITS[pos_unit] if pos_unit != "m" else pv[:, :3]
+    R = _rotations(path, pv, pose_format, pose_prefix, line_no)
     T = torch.zeros(data.shape[0], 4, 4, dtype=torch.float64)
     T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
-    B = pose_vector_to_matrix(torch.tensor(list(_get(fmt, "base_offset", [0.0] * 6)), dtype=torch.float64))
-    tool = pose_vector_to_matrix(torch.tensor(list(_get(fmt, "tcp_offset", [0.0] * 6)), dtype=torch.float64))
+    B = pose_vector_to_matrix(_pose_vector("base_offset", _get(fmt, "base_offset", [0.0] * 6)))
+    tool = pose_vector_to_matrix(_pose_vector("tcp_offset", _get(fmt, "tcp_offset", [0.0] * 6)))
     T = B @ T @ invert_pose(tool)
-    return RobotLog(str(path), data[:, 0], data[:, 1:1 + dof], T, header, "comma" if split.delim == "," else "space")
+    _check_positions(path, T, pv[:, :3], pose_prefix, pos_unit, reach_m, line_no)
+    return RobotLog(str(path), t_s, data[:, 1:1 + dof], T, header, "comma" if split.delim == "," else "space",
+                    gaps, period, time_unit)
+
+
+def _pose_vector(key: str, v) -> torch.Tensor:
+    v = list(v)
+    if len(v) != 6 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+        raise ValueError(f"recording.{key}={v!r} is not allowed: must be a pose vector of 6 numbers "
+                         f"[x, y, z m, rx, ry, rz rad]")
+    return torch.tensor([float(x) for x in v], dtype=torch.float64)
+
+
+def _lines(path: Path, fh, max_bytes: int, offset: int) -> Iterator[tuple[int, str]]:
+    """(line number, text without its line ending) of each line of ``fh`` (a text stream with
+    ``errors="surrogateescape"`` and ``newline=""``: ``\\n``, ``\\r\\n`` and ``\\r`` end a line), one at
+    a time. A line longer than ``max_bytes`` is refused after reading ``max_bytes + 2`` characters
+    of it; a byte that is not UTF-8 is refused with its line and offset (``offset``: the file's
+    offset of the stream's first byte)."""
+    lineno = 0
+    while True:
+        s = fh.readline(max_bytes + 2)
+        if not s:
+            return
+        lineno += 1
+        text = s[:-1] if s[-1] == "\n" else s
+        if text and text[-1] == "\r":
+            text = text[:-1]
+        ascii_ = s.isascii()
+        nbytes = len(text) if ascii_ else len(text.encode("utf-8", "surrogateescape"))
+        if nbytes > max_bytes:
+            raise ValueError(f"{path}: line {lineno}: longer than {max_bytes} bytes (a UR log line of 100 columns "
+                             f"is ~2 KB): not a robot log, or raise recording.max_line_bytes")
+        if not ascii_:
+            bad = _NOT_UTF8.search(text)
+            if bad:
+                col = len(text[:bad.start()].encode("utf-8", "surrogateescape"))
+                raise ValueError(f"{path}: line {lineno}, byte {col + 1} (offset {offset + col} in the file): "
+                                 f"0x{ord(bad.group()) - 0xDC00:02x} is not UTF-8 text; a robot log is ASCII")
+        offset += len(s) if ascii_ else len(s.encode("utf-8", "surrogateescape"))
+        yield lineno, text
 
 
 class _Splitter:
@@ -107,67 +261,153 @@ class _Splitter:
     def __call__(self, ln: str) -> list[str]:
         return [c.strip() for c in ln.split(",")] if self.delim == "," else ln.split()
 
+    def cells(self, ln: str) -> list[str]:
+        """The cells, unstripped (``float`` ignores the blanks around a number, as ``strip`` does)."""
+        return ln.split(",") if self.delim == "," else ln.split()
 
-def _header(path: Path, lines: list[str], wanted: list[str], delim_name: str) -> tuple[int, list[str], _Splitter]:
-    """(index of the header line, its columns, the line splitter); refuses missing columns."""
-    first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
-    if first is None:
+
+def _header(path: Path, lines: Iterator[tuple[int, str]], wanted: list[str],
+            delim_name: str) -> tuple[list[str], _Splitter]:
+    """(the header's columns, the line splitter) from the first non-blank line; refuses missing
+    columns."""
+    lineno, text = next(((n, ln) for n, ln in lines if ln.strip()), (None, None))
+    if text is None:
         raise ValueError(f"{path}: empty log; expected a header line with {wanted[0]!r}")
-    delim = ("," if "," in lines[first] else " ") if delim_name == "auto" else DELIMITERS[delim_name]
+    delim = ("," if "," in text else " ") if delim_name == "auto" else DELIMITERS[delim_name]
     split = _Splitter(delim)
-    header = split(lines[first])
+    header = split(text)
     missing = [c for c in wanted if c not in header]
     if missing:
         sep = "comma" if delim == "," else "space"
-        raise ValueError(f"{path}: line {first + 1} (header, {sep}-separated): missing column(s) "
-                         f"{', '.join(missing)}; found {len(header)} column(s): {', '.join(header[:8])}"
+        raise ValueError(f"{path}: line {lineno} (header, {sep}-separated): missing column(s) "
+                         f"{', '.join(missing)}; found {len(header)} column(s): {', '.join(_show(h) for h in header[:8])}"
                          f"{' ...' if len(header) > 8 else ''}")
-    return first, header, split
+    return header, split
 
 
-def _rows(path: Path, lines: list[str], first: int, header: list[str], split: _Splitter,
-          wanted: list[str]) -> torch.Tensor:
-    """(N, len(wanted)) float64 of the data lines; every cell finite, time increasing."""
+def _rows(path: Path, lines: Iterator[tuple[int, str]], header: list[str], split: _Splitter,
+          wanted: list[str], time_unit: str) -> tuple[torch.Tensor, array]:
+    """(N, len(wanted)) float64 of the data lines and their line numbers (N,); every cell finite,
+    time increasing. Holds the parsed numbers and one line."""
     idx = [header.index(c) for c in wanted]
-    rows: list[list[float]] = []
+    ncol, max_rows = len(header), MAX_ROWS
+    values, line_no = array("d"), array("q")
     prev_t = -math.inf
-    for lineno, ln in enumerate(lines[first + 1:], start=first + 2):
-        if not ln.strip():
+    cells_of, isfinite = split.cells, math.isfinite
+    for lineno, ln in lines:
+        if not ln or ln.isspace():
             continue
-        cells = split(ln)
-        if len(cells) != len(header):
-            raise ValueError(f"{path}: line {lineno}: {len(cells)} value(s) but the header has {len(header)} columns")
-        vals = []
-        for c, i in zip(wanted, idx):
-            try:
-                v = float(cells[i])
-            except ValueError:
-                raise ValueError(f"{path}: line {lineno}, column {c!r}: {cells[i]!r} is not a number") from None
-            if not math.isfinite(v):
-                raise ValueError(f"{path}: line {lineno}, column {c!r}: {cells[i]!r} is not finite (NaN or inf)")
-            vals.append(v)
+        cells = cells_of(ln)
+        if len(cells) != ncol:
+            raise ValueError(f"{path}: line {lineno}: {len(cells)} value(s) but the header has {ncol} columns")
+        try:
+            vals = [float(cells[i]) for i in idx]
+            ok = isfinite(sum(vals))  # a NaN or an inf makes the sum non-finite
+        except ValueError:
+            ok = False
+        if not ok:
+            vals = _numbers(path, lineno, cells, wanted, idx)
         if vals[0] <= prev_t:
-            raise ValueError(f"{path}: line {lineno}, column {wanted[0]!r}: time {vals[0]!r} s does not increase "
-                             f"(previous line: {prev_t!r} s)")
+            raise ValueError(f"{path}: line {lineno}, column {wanted[0]!r}: time {vals[0]!r} {time_unit} does not "
+                             f"increase (previous line: {prev_t!r} {time_unit})")
+        if len(line_no) >= max_rows:
+            raise ValueError(f"{path}: line {lineno}: more than {max_rows} data lines "
+                             f"(ur10fd.io.robot_log.MAX_ROWS): split the log")
         prev_t = vals[0]
-        rows.append(vals)
-    if len(rows) < 2:
-        raise ValueError(f"{path}: {len(rows)} data line(s); a log needs at least 2")
-    return torch.tensor(rows, dtype=torch.float64)
+        values.extend(vals)
+        line_no.append(lineno)
+    if len(line_no) < 2:
+        raise ValueError(f"{path}: {len(line_no)} data line(s); a log needs at least 2")
+    data = torch.from_numpy(np.frombuffer(values, dtype=np.float64)).reshape(len(line_no), len(wanted))
+    return data, line_no
 
 
-def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_prefix: str, first: int) -> torch.Tensor:
+def _numbers(path: Path, lineno: int, cells: list[str], wanted: list[str], idx: list[int]) -> list[float]:
+    """The wanted cells of a line one by one: refuses the first that is not a finite number."""
+    vals = []
+    for c, i in zip(wanted, idx):
+        cell = cells[i].strip()
+        try:
+            v = float(cell)
+        except ValueError:
+            raise ValueError(f"{path}: line {lineno}, column {c!r}: {_cell(cell)} is not a number") from None
+        if not math.isfinite(v):
+            raise ValueError(f"{path}: line {lineno}, column {c!r}: {_cell(cell)} is not finite (NaN or inf)")
+        vals.append(v)
+    return vals  # all finite: their sum overflowed
+
+
+def _timing(path: Path, t_s: torch.Tensor, t_raw: torch.Tensor, time_col: str, unit: str,
+            gap_factor: float) -> tuple[float, List[Gap]]:
+    """The median period (s) and the gaps; refuses a median period no robot log has, suggesting
+    the time unit that would give a plausible one."""
+    dt = torch.diff(t_s)
+    period = float(dt.median())
+    lo, hi = PERIOD_RANGE_S
+    if not lo <= period < hi:
+        step = float(torch.diff(t_raw).median())
+        fits = [u for u, k in TIME_UNITS.items() if lo <= step / k < hi]
+        best = min(fits, key=lambda u: abs(math.log(step / TIME_UNITS[u] / 4e-3)), default=None)  # nearest 250 Hz
+        hint = f"looks like {best}: set recording.time_unit={best}" if best else "not a time in s, ms, us or ns"
+        in_s = f" = {period:.4g} s" if unit != "s" else ""
+        raise ValueError(f"{path}: column {time_col!r}: median time step {step:.4g} {unit}{in_s} ({1 / period:.4g} Hz) "
+                         f"with recording.time_unit={unit}, but a robot log is sampled at 1 Hz .. 10 kHz "
+                         f"(UR: 125 or 500 Hz): {hint}")
+    big = torch.nonzero(dt > gap_factor * period).flatten().tolist()
+    gaps = [Gap(i + 1, float(t_s[i]), float(t_s[i + 1]), float(t_s[i + 1] - t_s[i])) for i in big]
+    return period, gaps
+
+
+def _check_positions(path: Path, T: torch.Tensor, p_raw: torch.Tensor, pose_prefix: str, unit: str,
+                     reach_m: Optional[float], line_no: array) -> None:
+    """Refuses positions beyond the arm's reach (mm read as m: the hint says so) and, with
+    ``position_unit=mm``, positions that all lie within a few mm of the origin (m read as mm)."""
+    cols = f"columns {pose_prefix}_0..2"
+    limit = MAX_POSITION_M if reach_m is None else REACH_MARGIN * reach_m
+    what = f"{MAX_POSITION_M:g} m" if reach_m is None else f"{REACH_MARGIN:g} x the arm's reach of {reach_m:g} m"
+    r = torch.linalg.vector_norm(T[:, :3, 3], dim=-1)
+    far = torch.nonzero(~(r <= limit)).flatten()  # NaN too
+    if far.numel():
+        k = int(far[0])
+        med = float(r.median())
+        if med > limit:
+            hint = ("looks like mm: set recording.position_unit=mm" if unit == "m" else
+                    "check recording.position_unit and recording.base_offset")
+            raise ValueError(f"{path}: {cols}: the median position is {med:.4g} m from the robot base (line "
+                             f"{line_no[k]}: {float(r[k]):.4g} m), beyond {what}: {hint}")
+        raise ValueError(f"{path}: line {line_no[k]}, {cols}: position {float(r[k]):.4g} m from the robot base is "
+                         f"beyond {what}")
+    if unit == "mm":
+        far_raw = float(torch.linalg.vector_norm(p_raw, dim=-1).max())
+        if far_raw < MIN_POSITION_MM:
+            raise ValueError(f"{path}: {cols}: every position is within {far_raw:.3g} mm of the origin with "
+                             f"recording.position_unit=mm: looks like m: set recording.position_unit=m")
+    if not bool(torch.isfinite(T).all()):
+        k = int(torch.nonzero(~torch.isfinite(T).flatten(1).all(-1)).flatten()[0])
+        raise ValueError(f"{path}: line {line_no[k]}: the pose is not finite")
+
+
+def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_prefix: str, line_no: array) -> torch.Tensor:
     """(N, 3, 3) rotations of the pose columns (a rotation vector or a unit quaternion)."""
     if pose_format == "rotvec":
-        return rotvec_to_matrix(pv[:, 3:6])
+        r = pv[:, 3:6]
+        norm = torch.linalg.vector_norm(r, dim=-1)
+        bad = torch.nonzero(~(norm <= MAX_ROTVEC_RAD)).flatten()
+        if bad.numel():
+            k = int(bad[0])
+            degrees = float(norm.median()) > MAX_ROTVEC_RAD
+            hint = ": looks like degrees; the rotation vector must be in rad" if degrees else ""
+            raise ValueError(f"{path}: line {line_no[k]}, columns {pose_prefix}_3..5: rotation vector of norm "
+                             f"{float(norm[k]):.4g} rad > 2 pi is not a rotation vector{hint}")
+        return rotvec_to_matrix(r)
     from pytorch_kinematics.transforms import quaternion_to_matrix
 
     quat = pv[:, 3:7] if pose_format == "quat_wxyz" else pv[:, [6, 3, 4, 5]]
     norm = torch.linalg.vector_norm(quat, dim=-1)
-    bad = torch.nonzero((norm - 1).abs() > 1e-3).flatten()
+    bad = torch.nonzero(~((norm - 1).abs() <= 1e-3)).flatten()
     if bad.numel():
         k = int(bad[0])
-        raise ValueError(f"{path}: line {first + 2 + k}, columns {pose_prefix}_3..6: quaternion norm "
+        raise ValueError(f"{path}: line {line_no[k]}, columns {pose_prefix}_3..6: quaternion norm "
                          f"{float(norm[k]):.4g} is not 1")
     return quaternion_to_matrix(quat / norm[:, None])
 
