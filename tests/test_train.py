@@ -300,14 +300,3 @@ def test_more_bad_overrides(args, message):
     with pytest.raises(ValueError, match=message.replace("+", r"\+")):
         check_overrides(args, "train", validate)
 
-
-def test_rerun_into_a_sweep_dir_does_not_report_stale_results(tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    base = [sys.executable, "-m", "ur10fd.train", "-m", "experiment=quick", "freq=50", "hydra.sweep.dir=sweep"]
-    assert subprocess.run(base, cwd=tmp_path, capture_output=True, env=env, timeout=300).returncode == 0
-    junk = tmp_path / "junk.pt"
-    junk.write_text("not a checkpoint")  # resume= is left out of the job's folder name: the same folder, failing
-    r = subprocess.run(base + [f"resume={junk}"], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode == 1
-    md = (tmp_path / "sweep" / "summary.md").read_text()
-    assert "| failed |" in md

@@ -1,14 +1,19 @@
 # @package hydra
+# Unique folders: sub-second time plus a random suffix (ur10fd_uid, resolved once per run or sweep;
+# registered by ur10fd.jobs.entry). A folder that holds an earlier run is refused unless
+# overwrite=true moves that run aside (the run_folders callback, before Hydra writes into it).
 run:
-  dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}-${ur10fd_uid:}
 sweep:
-  dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}-${ur10fd_uid:}
   subdir: ${hydra.job.override_dirname}
 job:
   chdir: false
   config:
     override_dirname:
-      exclude_keys: [resume, trainer.progress, trainer.threads, hydra.launcher.n_jobs]
+      exclude_keys: [resume, overwrite, trainer.progress, trainer.threads, hydra.launcher.n_jobs]
 callbacks:
+  run_folders:
+    _target_: ur10fd.jobs.entry.RunFolders
   sweep_summary:
     _target_: ur10fd.jobs.sweep.SweepSummary

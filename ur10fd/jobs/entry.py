@@ -1,50 +1,454 @@
-"""What every Hydra entry point shares: where the job writes, the one-line error, the failed-job
-record in a sweep, and the closing line."""
+"""What every Hydra entry point shares: the run folder, the one-line error, the failed-job
+record in a sweep, SIGTERM / SIGINT, and the closing line.
+
+Run folders
+    The default folders are unique: ``outputs/<date>/<HH-MM-SS-microseconds>-<6 hex>`` for a run,
+    ``multirun/<date>/<same>/<override_dirname>`` for the jobs of a sweep (``${ur10fd_uid:}`` is
+    the random suffix, resolved once per run or sweep, registered when this module is imported).
+    A job never writes into a folder that holds an earlier run. "An earlier run" is any of
+    :data:`RESULTS` (``metrics.json``, ``summary.json``, ``export.json``, ``error.json``,
+    ``checkpoints/``, ``tensorboard/``, ``figures/``, ``trace.csv``, ``scopes.png``, the export
+    files), or the ``.hydra/`` of a run that wrote nothing; for a sweep folder also
+    ``multirun.yaml``, ``summary.csv`` / ``summary.md`` and any job folder below it. Such a folder
+    is refused in one line (exit status 2) unless ``overwrite=true``, which moves the earlier run
+    aside whole (its results, ``.hydra/`` and ``*.log``) to the sibling
+    ``<folder>.prev-<YYYYmmdd-HHMMSS-micro>/`` before any work; a sweep folder is moved aside as
+    a whole sweep. Files that are not a run's (anything else in the folder) stay where they are.
+    The check runs in the :class:`RunFolders` Hydra callback, before Hydra writes ``.hydra/``
+    and the log; :func:`run_job` repeats it for a sweep's job folders (two jobs of one sweep that
+    would share a folder: the second is refused) and for a run the callback did not see.
+    ``resume=`` a ``last.pt`` inside the run being moved aside resumes from its new place (in a
+    sweep that is refused: the jobs' configs are composed from the command line).
+    ``python -m ur10fd.evaluate`` / ``monitor`` / ``export`` never write into (nor move) a
+    training run's folder: ``hydra.run.dir=<a training run's folder>`` is refused, even with
+    ``overwrite=true``; give them their own folder (the default, or e.g. ``<run>/evaluate-1``).
+    A folder is held by its job (``flock`` on ``.ur10fd.lock``): a second job started into it
+    while the first runs is refused. Temporary files of atomic writes (``.*.tmp``) that a killed
+    run left are removed when the next job starts in that folder.
+
+Signals
+    From :func:`run_job` on, SIGTERM and SIGINT stop the job with one line on stderr,
+    ``error.json`` (``{"status": "interrupted", "signal": ...}``) and exit status 143 / 130.
+    During setup (data generation) the job stops at once (nothing half-written); while a
+    training job trains it stops at the next epoch boundary and writes ``last.pt``, an exact
+    resume point (the line says ``resume=...``). A second signal while stopping aborts at once.
+    The previous handlers are restored when the job ends.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import datetime
+import functools
 import json
 import logging
+import os
+import secrets
+import signal
 import sys
+import threading
 import traceback
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Iterator, Optional, Sequence
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 from hydra.core.hydra_config import HydraConfig
+from hydra.experimental.callback import Callback
 from hydra.types import RunMode
+
+from ur10fd.io.export import ONNX_NAME, TORCHSCRIPT_NAME
+from ur10fd.io.jsonio import write_json
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: folders are not locked
+    fcntl = None
 
 log = logging.getLogger("ur10fd")
 
 #: what a job leaves: its result (train / evaluate, monitor, export) or its error
 RESULT_FILES = ("metrics.json", "summary.json", "export.json", "error.json")
+#: everything a job writes into its folder besides Hydra's ``.hydra/`` and log: the folder holds a run
+RESULTS = RESULT_FILES + ("checkpoints", "tensorboard", "figures", "trace.csv", "scopes.png", TORCHSCRIPT_NAME,
+                          ONNX_NAME)
+#: what a sweep leaves in its own folder (beside its job folders)
+SWEEP_RESULTS = ("multirun.yaml", "summary.csv", "summary.md")
+LOCK, SWEEP_LOCK = ".ur10fd.lock", ".ur10fd-sweep.lock"
+
+# The random part of the default folder names: cached per config like ${now:}, so a run (or a
+# whole sweep, whose jobs copy the cache) resolves it once.
+OmegaConf.register_new_resolver("ur10fd_uid", lambda: secrets.token_hex(3), use_cache=True, replace=True)
 
 
+# ---- run folders -----------------------------------------------------------------------------
+class FolderRefused(ValueError):
+    """The job may not run in this folder (one line)."""
+
+
+_HELD: dict[str, int] = {}  # lock file -> descriptor, for the folders this process holds
+_MOVED: Optional[Path] = None  # where RunFolders moved the earlier run of this run's folder
+
+
+def _abs(path) -> Path:
+    return Path(os.path.abspath(str(path)))
+
+
+def _hold(folder: Path, name: str) -> bool:
+    """Take the folder's lock (non-blocking); False if another process holds it."""
+    path = str(folder / name)
+    if path in _HELD:
+        return True
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    if fcntl is not None:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            return False
+    _HELD[path] = fd
+    return True
+
+
+def _release(folder: Path, name: str = LOCK) -> None:
+    fd = _HELD.pop(str(_abs(folder) / name), None)
+    if fd is not None:
+        os.close(fd)
+
+
+def _held(folder: Path, name: str = LOCK) -> bool:
+    return str(_abs(folder) / name) in _HELD
+
+
+def _remove_temps(folder: Path) -> None:
+    """Remove the ``.*.tmp`` files of atomic writes (JSON in the folder, checkpoints below it)
+    that a killed run left; only called while holding the folder."""
+    for d in (folder, folder / "checkpoints"):
+        if d.is_dir():
+            for p in d.glob(".*.tmp"):
+                if p.is_file():
+                    p.unlink(missing_ok=True)
+
+
+def _nonempty(p: Path) -> bool:
+    return p.is_file() or (p.is_dir() and any(p.iterdir()))
+
+
+def _run_results(folder: Path) -> list[str]:
+    return [n for n in RESULTS if _nonempty(folder / n)]
+
+
+def _job_dirs(sweep_dir: Path) -> list[Path]:
+    return sorted({p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")})
+
+
+def _is_training_run(folder: Path) -> bool:
+    if _nonempty(folder / "checkpoints") or _nonempty(folder / "tensorboard"):
+        return True
+    try:
+        return "epochs_run" in json.loads((folder / "metrics.json").read_text())
+    except (OSError, ValueError, TypeError):
+        return False
+
+
+def _logs(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.glob("*.log") if p.is_file())
+
+
+def _earlier_run(folder: Path, sweep: bool, hydra_written: bool) -> tuple[list[str], bool]:
+    """(the top-level entries of ``folder`` that belong to an earlier run, whether it trained)."""
+    if not sweep:
+        found = _run_results(folder)
+        if not found and not hydra_written and (folder / ".hydra").is_dir():
+            found = [".hydra"]  # a run that wrote nothing: still another run's config and log
+        return found, _is_training_run(folder)
+    jobs = _job_dirs(folder)
+    for job in jobs:
+        _remove_temps(job)
+    tops = {job.relative_to(folder).parts[0] for job in jobs if job != folder}
+    found = [n for n in SWEEP_RESULTS if (folder / n).exists()] + sorted(tops) + _run_results(folder)
+    if not found and (folder / ".hydra").is_dir():
+        found = [".hydra"]
+    return found, any(_is_training_run(j) for j in jobs) or _is_training_run(folder)
+
+
+def _move_aside(folder: Path, names: Sequence[str]) -> Path:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
+    dest = folder.with_name(f"{folder.name}.prev-{stamp}")
+    n = 1
+    while dest.exists():
+        dest, n = folder.with_name(f"{folder.name}.prev-{stamp}-{n}"), n + 1
+    dest.mkdir()
+    for name in names:
+        os.replace(folder / name, dest / name)
+    return dest
+
+
+def _inside(path: Optional[str], folder: Path, names: Sequence[str]) -> Optional[Path]:
+    """``path`` relative to ``folder`` if it lies in one of its entries ``names``."""
+    if not path:
+        return None
+    p = _abs(path)
+    try:
+        rel = p.relative_to(folder)
+    except ValueError:
+        return None
+    return rel if rel.parts and rel.parts[0] in names else None
+
+
+def claim_folder(folder, prog: str, kind: str, overwrite: bool, *, sweep: bool = False, keep: Sequence[str] = (),
+                 resume: Sequence[str] = ()) -> Optional[Path]:
+    """Hold ``folder`` for a new ``kind`` job (``train``, ``evaluate``, ``monitor``, ``export``) or
+    sweep, after removing stale temporary files. An earlier run in it is refused with a
+    :class:`FolderRefused` unless ``overwrite``; then it is moved aside whole (but the entries
+    ``keep``, the new run's ``.hydra`` and log) and the new place is returned (None: the folder
+    was free). A non-training job never takes a training run's folder."""
+    folder = _abs(folder)
+    what = "sweep folder" if sweep else "folder"
+    if not _hold(folder, SWEEP_LOCK if sweep else LOCK):
+        raise FolderRefused(f"{folder} is in use by another running job: give this one another "
+                            f"{'hydra.sweep.dir' if sweep else 'hydra.run.dir'} (or leave it unset)")
+    _remove_temps(folder)
+    # with ``keep`` (from run_job) the .hydra in the folder is the new run's, not an earlier one's
+    found, trained = _earlier_run(folder, sweep, hydra_written=bool(keep))
+    if not found:
+        return None
+    if kind != "train" and trained:
+        raise FolderRefused(f"{folder} holds a training run: {prog} writes into its own run folder, never into (nor "
+                            f"moves) a training run's; leave {'hydra.sweep.dir' if sweep else 'hydra.run.dir'} unset "
+                            "or give a new folder")
+    if not overwrite:
+        raise FolderRefused(f"{folder} holds an earlier {'sweep' if sweep else 'run'} ({', '.join(found)}): give "
+                            f"another {'hydra.sweep.dir' if sweep else 'hydra.run.dir'}, or add overwrite=true to move "
+                            f"it aside to {folder.name}.prev-<time>/")
+    names = sorted(set(found) | {n for n in (".hydra", *_logs(folder)) if (folder / n).exists()} - set(keep))
+    for r in resume:
+        if _inside(r, folder, names) is not None and (sweep or keep):
+            raise FolderRefused(f"resume={r} lies in the earlier run of {folder} that overwrite=true would move "
+                                f"aside: resume into another {what}")
+    return _move_aside(folder, names)
+
+
+def _override_values(overrides: Sequence[str], key: str) -> list:
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([o for o in overrides if o.lstrip("+~").startswith(key)])
+    except Exception:  # noqa: BLE001 - Hydra parsed them already; be lenient here
+        return []
+    return [v for ov in parsed if ov.key_or_group == key and not ov.is_delete() for v in _values(ov)]
+
+
+def _flag(config, key: str) -> bool:
+    try:
+        return bool(OmegaConf.select(config, key, default=False))
+    except Exception:  # noqa: BLE001 - e.g. a swept value in the master config of a multirun
+        return False
+
+
+class RunFolders(Callback):
+    """Hydra callback (``conf/hydra/default.yaml``): claims the run folder of a single run and the
+    sweep folder of a multirun before Hydra writes anything into them (see the module's
+    docstring); a refusal is one line on stderr and exit status 2."""
+
+    def on_run_start(self, config: DictConfig, config_name: Optional[str] = None, **kwargs) -> None:
+        global _ACTIVE
+        if _ACTIVE is None:  # from here a signal waits for run_job (moving a run aside is not cut short)
+            _ACTIVE = JobSignals().install()
+            _ACTIVE.prelude()
+        self._claim(config, config_name, sweep=False)
+
+    def on_multirun_start(self, config: DictConfig, config_name: Optional[str] = None, **kwargs) -> None:
+        self._claim(config, config_name, sweep=True)
+
+    @staticmethod
+    def _claim(config: DictConfig, config_name: Optional[str], sweep: bool) -> None:
+        global _MOVED
+        kind = config_name or str(OmegaConf.select(config, "hydra.job.name", default="train"))
+        prog = f"ur10fd.{kind}"
+        try:
+            folder = _abs(config.hydra.sweep.dir if sweep else config.hydra.run.dir)
+            resume = [str(v) for v in _override_values(list(config.hydra.overrides.task), "resume") if v]
+            if not sweep and OmegaConf.select(config, "resume", default=None):
+                resume = [str(config.resume)]
+            dest = claim_folder(folder, prog, kind, _flag(config, "overwrite"), sweep=sweep, resume=resume)
+        except FolderRefused as exc:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            sys.exit(2)
+        except OSError as exc:
+            print(f"{prog}: error: cannot use the run folder: {exc}", file=sys.stderr)
+            sys.exit(2)
+        if dest is None:
+            return
+        if sweep:
+            log.info("moved the earlier sweep of %s aside to %s", folder, dest)
+            return
+        _MOVED = dest  # run_job logs it, into the new run's log
+        rel = _inside(resume[0], folder, [p.name for p in dest.iterdir()]) if resume else None
+        if rel is not None:  # the checkpoint moved with its run: continue from its new place
+            with read_write(config), open_dict(config):
+                config.resume = str(dest / rel)
+
+
+# ---- signals ---------------------------------------------------------------------------------
+class Interrupted(BaseException):
+    """SIGTERM / SIGINT stopped the job (a BaseException: no ``except Exception`` swallows it).
+    ``epoch`` (the epochs done) and ``resume`` (a ``last.pt``, its ``resume_epoch``) are filled in
+    by a training job."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+        self.epoch: Optional[int] = None
+        self.resume: Optional[Path] = None
+        self.resume_epoch: Optional[int] = None
+
+
+class JobSignals:
+    """SIGTERM / SIGINT for one job: a signal raises :class:`Interrupted` at once, except inside
+    :meth:`deferred` where it only sets :attr:`signum` (the trainer asks :meth:`requested` at each
+    epoch boundary); a second signal always raises. While :attr:`closing`, signals are ignored."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self) -> None:
+        self.signum: Optional[int] = None
+        self.closing = False
+        self._defer = 0
+        self._prelude = False
+        self._previous: dict = {}
+
+    def install(self) -> "JobSignals":
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def restore(self) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame) -> None:
+        if self.closing:
+            return
+        second = self.signum is not None
+        if not second:
+            self.signum = signum
+        if second and self._prelude:  # inside Hydra, before the job: no record to write, just stop
+            print(f"ur10fd: interrupted by {signal.Signals(self.signum).name} before the job started", file=sys.stderr)
+            sys.exit(128 + self.signum)
+        if second or not self._defer:
+            raise Interrupted(self.signum)
+
+    def prelude(self) -> None:
+        """Defer signals until :func:`run_job` starts (installed by :class:`RunFolders`)."""
+        self._defer += 1
+        self._prelude = True
+
+    def start(self) -> None:
+        """The job starts: end the prelude's deferral (a signal it caught stops the job now)."""
+        if self._prelude:
+            self._prelude = False
+            self._defer -= 1
+        if self.signum is not None:
+            raise Interrupted(self.signum)
+
+    def requested(self) -> bool:
+        return self.signum is not None
+
+    @contextlib.contextmanager
+    def deferred(self) -> Iterator["JobSignals"]:
+        self._defer += 1
+        try:
+            yield self
+        finally:
+            self._defer -= 1
+
+
+_ACTIVE: Optional[JobSignals] = None
+
+
+def job_signals() -> Optional[JobSignals]:
+    """The running job's :class:`JobSignals` (None outside :func:`run_job`, e.g. in tests that
+    call a job function directly: signals keep their usual meaning there)."""
+    return _ACTIVE
+
+
+# ---- the job ---------------------------------------------------------------------------------
 def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[dict, Path], str]) -> Optional[dict]:
     """Run ``work(out_dir, overrides)`` in Hydra's output directory.
 
-    A ``ValueError`` (bad input) is one line on stderr; in a single run it exits with status 2,
-    before any work. In a multirun a failing job writes ``error.json`` beside its log, is listed
-    in the sweep summary, and the sweep goes on (the summary callback sets the exit status).
+    The folder is claimed first (see the module's docstring: an earlier run is refused in one
+    line with exit status 2 unless ``overwrite=true`` moves it aside; in a sweep its folder was
+    claimed as a whole, and a job folder already holding a result is refused). A ``ValueError``
+    (bad input) is one line on stderr; in a single run it exits with status 2, before any work.
+    In a multirun a failing job writes ``error.json`` beside its log, is listed in the sweep
+    summary, and the sweep goes on (the summary callback sets the exit status). SIGTERM / SIGINT:
+    ``error.json`` with ``status: interrupted``, one line, exit status 128 + the signal's number.
     """
+    global _ACTIVE
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)
     multirun = hc.mode == RunMode.MULTIRUN
-    for name in RESULT_FILES:  # a reused job directory: keep an earlier result, but not as this job's
-        old = out_dir / name
-        if old.is_file():
-            old.replace(old.with_name(old.stem + ".prev.json"))
+    kind = prog.rpartition(".")[2]
     try:
+        _claim_job_folder(out_dir, prog, kind, overrides, multirun, hc)
+    except (FolderRefused, OSError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        if multirun:
+            log.error("job refused: %s", exc)
+        sys.exit(2)
+    stop = _ACTIVE = _ACTIVE or JobSignals().install()
+    try:
+        return _run(prog, work, closing, out_dir, overrides, multirun, stop)
+    finally:
+        stop.restore()
+        _ACTIVE = None
+        _release(out_dir)
+
+
+def _claim_job_folder(out_dir: Path, prog: str, kind: str, overrides: list, multirun: bool, hc) -> None:
+    global _MOVED
+    if _held(out_dir):  # claimed by RunFolders.on_run_start, before Hydra wrote into it
+        if _MOVED is not None:
+            log.info("the earlier run of %s was moved aside to %s", out_dir, _MOVED)
+            _MOVED = None
+        return
+    keep = [n for n in (hc.output_subdir, f"{hc.job.name}.log") if n]
+    if multirun:
+        if not _hold(_abs(out_dir), LOCK):
+            raise FolderRefused(f"{_abs(out_dir)} is in use by another running job")
+        found = _run_results(_abs(out_dir))
+        if found:
+            raise FolderRefused(f"{_abs(out_dir)} already holds a job's result ({', '.join(found)}): two jobs of "
+                                "this sweep share the folder (their overrides differ only in keys left out of "
+                                "hydra.job.override_dirname, such as resume or trainer.threads)")
+        _remove_temps(_abs(out_dir))
+        return
+    overwrite = any(str(v).lower() == "true" for v in _override_values(overrides, "overwrite"))
+    resume = [str(v) for v in _override_values(overrides, "resume") if v]
+    dest = claim_folder(out_dir, prog, kind, overwrite, keep=keep, resume=resume)
+    if dest is not None:
+        log.info("the earlier run of %s was moved aside to %s", out_dir, dest)
+
+
+def _run(prog, work, closing, out_dir: Path, overrides: list, multirun: bool, stop: JobSignals) -> Optional[dict]:
+    try:
+        stop.start()
         result = work(out_dir, overrides)
+    except Interrupted as exc:
+        stop.closing = True  # a third signal cannot cut the record short
+        _interrupted(prog, exc, out_dir, overrides)
+        sys.exit(128 + exc.signum)
     except Exception as exc:  # noqa: BLE001 - the job boundary: record it, keep the sweep alive
         one_line = f"{type(exc).__name__}: {exc}" if not isinstance(exc, ValueError) else str(exc)
         one_line = one_line.splitlines()[0] if one_line else type(exc).__name__
         out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "error.json").write_text(json.dumps(
-            {"status": "failed", "error": one_line, "overrides": overrides,
-             "traceback": traceback.format_exc()}, indent=2))
+        write_json(out_dir / "error.json", {"status": "failed", "error": one_line, "overrides": overrides,
+                                            "traceback": traceback.format_exc()})
         print(f"{prog}: error: {one_line}", file=sys.stderr)
         if not multirun:
             if not isinstance(exc, ValueError):
@@ -52,8 +456,33 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
             sys.exit(2)
         log.error("job failed: %s", one_line)
         return None
+    if stop.signum is not None:
+        log.warning("%s arrived after the last epoch: the run's outputs were completed",
+                    signal.Signals(stop.signum).name)
     print(f"{prog}: {closing(result, out_dir)}")
     return result
+
+
+def _interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> None:
+    """``error.json`` and the one line of an interrupted job."""
+    name = signal.Signals(exc.signum).name
+    if exc.epoch is None:
+        where = "before the first epoch" if prog.endswith(".train") else ""
+    else:
+        where = f"at epoch {exc.epoch}"
+    if exc.resume is not None:
+        then = f"resume with resume={exc.resume}"
+        if exc.resume_epoch is not None and exc.resume_epoch != exc.epoch:
+            then += f" (epoch {exc.resume_epoch})"
+    else:
+        then = "nothing to resume" if prog.endswith(".train") else "no result written"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_json(out_dir / "error.json", {
+        "status": "interrupted", "signal": name, "error": f"interrupted by {name}", "epoch": exc.epoch,
+        "resume": None if exc.resume is None else str(exc.resume), "resume_epoch": exc.resume_epoch,
+        "overrides": overrides})
+    log.warning("interrupted by %s %s", name, where)
+    print(f"{prog}: interrupted by {name}{' ' + where if where else ''}; {then}", file=sys.stderr)
 
 
 def preflight(prog: str, args: list[str], config_name: str, check: Callable[[DictConfig], None]) -> None:
@@ -117,7 +546,7 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
         else:
             key_ovs.append(ov)
     first = {ov.key_or_group: _text(ov.key_or_group, _values(ov)[0]) for ov in group_ovs + key_ovs}
-    base = _compose(compose_config, config_name, [first[ov.key_or_group] for ov in group_ovs])
+    base = _base_config(config_name, tuple(first[ov.key_or_group] for ov in group_ovs))
     for ov in key_ovs:
         _check_key(base, ov.key_or_group, _values(ov))
     # every value of every override, the others at their first value, composed and checked whole
@@ -130,6 +559,14 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
         cfg = _compose(compose_config, config_name, overrides)
         if check is not None:
             check(cfg)
+
+
+@functools.lru_cache(maxsize=32)
+def _base_config(config_name: str, group_overrides: tuple[str, ...]) -> DictConfig:
+    """The config the key overrides are checked against (composed once per group choice)."""
+    from ur10fd.config.compose import compose_config
+
+    return _compose(compose_config, config_name, list(group_overrides))
 
 
 def _compose(compose_config, config_name: str, overrides: list[str]) -> DictConfig:

@@ -1,5 +1,9 @@
 """Hydra callback: at the end of a multirun write ``summary.csv`` and ``summary.md`` in the sweep directory: each job's overrides and test
-metrics, failed jobs with their error."""
+metrics, failed jobs with their error.
+
+The sweep directory is the sweep's own (``ur10fd.jobs.entry.RunFolders`` refuses, or with
+``overwrite=true`` moves aside whole, an earlier sweep in it before the first job), so every job
+folder below it is this sweep's."""
 
 from __future__ import annotations
 
@@ -38,7 +42,8 @@ def collect(sweep_dir: Path) -> list[dict]:
             row.update({k: scores.get(k) for k in METRICS})
             row["error"] = ""
         elif (job / "error.json").is_file():
-            row.update(status="failed", error=json.loads((job / "error.json").read_text()).get("error", ""))
+            err = json.loads((job / "error.json").read_text())
+            row.update(status=err.get("status", "failed"), error=err.get("error", ""))  # failed | interrupted
         else:
             row.update(status="incomplete", error="no metrics.json or error.json")
         rows.append(row)

@@ -4,10 +4,16 @@
 -> normalisation -> model), trains, evaluates validation and test once at the end with the best
 weights, and writes ``metrics.json``, ``checkpoints/{best,last}.pt``, TensorBoard events and PNG
 figures under ``out_dir``.
+
+Under :func:`ur10fd.jobs.entry.run_job` (``python -m ur10fd.train``) SIGTERM / SIGINT stop the job:
+during data generation at once (nothing is written yet), from then on at the next epoch boundary,
+with ``last.pt`` written there (an exact resume point) and :class:`~ur10fd.jobs.entry.Interrupted`
+raised for ``run_job`` to record.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -23,6 +29,7 @@ from ur10fd.config.schema import TrainConfig, to_plain, validate
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.io.tensorboard import TensorBoardRun
+from ur10fd.jobs.entry import Interrupted, job_signals
 from ur10fd.learn.data import (
     FixedBatches,
     OnTheFlyBatches,
@@ -35,13 +42,15 @@ from ur10fd.learn.trainer import Progress, Trainer
 
 log = logging.getLogger("ur10fd.train")
 
-#: Keys a resumed run may change; everything else comes from the checkpoint.
-RESUME_MUTABLE = ("trainer.", "resume")
+#: Keys a resumed run may change; everything else comes from the checkpoint. (``overwrite`` is
+#: about the run folder, not the run: it is the command's, never the checkpoint's.)
+RESUME_MUTABLE = ("trainer.", "resume", "overwrite")
 
 
 def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfig, Optional[dict]]:
-    """With ``resume=PATH``: the checkpoint's config plus the user's ``trainer.*`` overrides.
-    Any other override is refused (the data, model and optimiser are the checkpoint's)."""
+    """With ``resume=PATH``: the checkpoint's config plus the user's ``trainer.*`` overrides (and
+    ``overwrite``). Any other override is refused (the data, model and optimiser are the
+    checkpoint's)."""
     if cfg.resume is None:
         return cfg, None
     ckpt = checkpoint.load(cfg.resume)
@@ -55,12 +64,13 @@ def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfi
             continue
         if not key.startswith(RESUME_MUTABLE):
             raise ValueError(f"{key} cannot be changed when resuming: the run continues with its checkpoint's config "
-                             "(only trainer.* may change)")
+                             "(only trainer.* and overwrite may change)")
         keep.append(ov)
     base = as_config(upgrade_config(ckpt.get("config_unresolved") or ckpt["config"]), TrainConfig)
     mutable = OmegaConf.from_dotlist([o.lstrip("+") for o in keep])
     merged = OmegaConf.merge(base, mutable)
     merged.resume = cfg.resume
+    merged.overwrite = bool(cfg.get("overwrite", False))
     return merged, ckpt
 
 
@@ -93,39 +103,52 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
     Y = learner.task.targets(ds.mask)
     source = _batch_source(cfg, sc, scaler, U[tr], Y[tr], learner)
-    tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
-    saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
+    stop = job_signals()
+    # from here on files are written: a signal only sets a flag, read at the next epoch boundary
+    with stop.deferred() if stop is not None else contextlib.nullcontext():
+        tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
+        saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
 
-    def on_epoch(record: dict) -> None:
-        tb.epoch(record)
-        if record["epoch"] % cfg.trainer.checkpoint_every == 0:
-            saver.save("last")
+        def on_epoch(record: dict) -> None:
+            tb.epoch(record)
+            if record["epoch"] % cfg.trainer.checkpoint_every == 0:
+                saver.save("last")
 
-    progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
-    trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
-                      cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
-                      loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0, task=learner.task)
-    saver.trainer = trainer
-    if ckpt is not None:
-        _restore(ckpt, cfg, learner, trainer, source)
-    _fit(trainer, saver, tb)
-    learner.model.eval()
-    with torch.no_grad():
-        logits_va, logits_te = learner.model(U[va]), learner.model(U[te])
-    names = learner.task.output_names(sc.robot.dof)
-    m_val, m_test = learner.task.scores(logits_va, Y[va]), learner.task.scores(logits_te, Y[te])
-    result = {
-        "status": "completed", "val": m_val, "test": m_test,
-        "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
-        "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
-        "wall_time_s": time.perf_counter() - t0,
-        "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
-        "class_names": names, "feature_names": list(feats.names), "config": saver.plain_cfg,
-        "output_dir": str(out_dir), "ur10fd_version": __version__,
-    }
-    _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y[te], m_val, m_test, names, out_dir)
-    result["wall_time_s"] = time.perf_counter() - t0
-    write_json(out_dir / "metrics.json", result)
+        progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
+        trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
+                          cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
+                          loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0,
+                          task=learner.task, should_stop=None if stop is None else stop.requested)
+        saver.trainer = trainer
+        try:
+            if ckpt is not None:
+                _restore(ckpt, cfg, learner, trainer, source)
+            _fit(trainer, saver, tb)
+            if trainer.interrupted:
+                raise Interrupted(stop.signum)
+            learner.model.eval()
+            with torch.no_grad():
+                logits_va, logits_te = learner.model(U[va]), learner.model(U[te])
+            names = learner.task.output_names(sc.robot.dof)
+            m_val, m_test = learner.task.scores(logits_va, Y[va]), learner.task.scores(logits_te, Y[te])
+            result = {
+                "status": "completed", "val": m_val, "test": m_test,
+                "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
+                "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
+                "wall_time_s": time.perf_counter() - t0,
+                "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
+                "class_names": names, "feature_names": list(feats.names), "config": saver.plain_cfg,
+                "output_dir": str(out_dir), "ur10fd_version": __version__,
+            }
+            _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y[te], m_val, m_test, names, out_dir)
+            result["wall_time_s"] = time.perf_counter() - t0
+            write_json(out_dir / "metrics.json", result)
+        except Interrupted as exc:  # where it stopped, and the resume point it left
+            exc.epoch = trainer.epoch if trainer.epoch > 0 else None
+            if saver.saved_epoch is not None:
+                exc.resume, exc.resume_epoch = saver.dir / "last.pt", saver.saved_epoch
+            tb.close()
+            raise
     return result
 
 
@@ -163,6 +186,7 @@ class _Checkpoints:
                        "robot": {"name": sc.robot.name, "dof": sc.robot.dof, "joint_names": sc.robot.joint_names}}
         self.in_features = sc.features.dim
         self.trainer: Optional[Trainer] = None
+        self.saved_epoch: Optional[int] = None  # the epoch of the last.pt this job wrote
 
     def payload(self, which: str) -> dict:
         lr, tr = self.learner, self.trainer
@@ -178,6 +202,8 @@ class _Checkpoints:
 
     def save(self, which: str) -> None:
         checkpoint.save_atomic(self.payload(which), self.dir / f"{which}.pt")
+        if which == "last":
+            self.saved_epoch = self.trainer.epoch
 
 
 def _restore(ckpt: dict, cfg: DictConfig, learner, trainer: Trainer, source) -> None:
@@ -195,9 +221,14 @@ def _restore(ckpt: dict, cfg: DictConfig, learner, trainer: Trainer, source) -> 
 
 
 def _fit(trainer: Trainer, saver: _Checkpoints, tb: TensorBoardRun) -> None:
-    """Train, then write ``last.pt`` and (best weights restored) ``best.pt``."""
+    """Train, then write ``last.pt`` and (best weights restored) ``best.pt``; a fit stopped at an
+    epoch boundary by a signal (``trainer.interrupted``) writes ``last.pt`` only."""
     try:
         trainer.fit()
+        if trainer.interrupted:
+            if trainer.epoch > 0:  # an epoch boundary: an exact resume point (before the first: nothing to keep)
+                saver.save("last")
+            return
     except BaseException:
         # nothing already done is lost: between epochs the state is whole and is saved; inside an
         # epoch it is not, so last.pt keeps the last periodic checkpoint (an exact resume point)

@@ -52,17 +52,21 @@ class Trainer:
 
     Stops after ``patience`` epochs without a validation-loss improvement or at ``max_epochs``,
     then restores the best-validation weights. ``on_epoch(record)`` is called after each epoch
-    (loggers, checkpoints).
+    (loggers, checkpoints). ``should_stop()`` is asked at every epoch boundary, before an epoch
+    starts (a signal handler's flag): when it is true :meth:`fit` returns at once with
+    ``interrupted`` set, the state whole (an exact resume point).
     """
 
     def __init__(self, model: nn.Module, optimizer: torch.optim.Optimizer, source, X_val: torch.Tensor,
                  y_val: torch.Tensor, max_epochs: int, patience: int,
                  on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None,
-                 loss_scale: float = 1.0, scheduler=None, task=None):
+                 loss_scale: float = 1.0, scheduler=None, task=None,
+                 should_stop: Optional[Callable[[], bool]] = None):
         self.model, self.optimizer, self.source = model, optimizer, source
         self.X_val, self.y_val = X_val.to(torch.float32), y_val
         self.max_epochs, self.patience = int(max_epochs), int(patience)
         self.on_epoch, self.progress, self.scheduler = on_epoch, progress, scheduler
+        self.should_stop = should_stop
         # loss_scale = 1 / C is MATLAB's crossentropy normalisation (mean over all N*C elements);
         # it only changes the step sizes of optimisers that are not scale-invariant.
         if task is None:
@@ -80,6 +84,7 @@ class Trainer:
         self.history: list[dict] = []
         self.stopped_early = False
         self.mid_epoch = False  # True while an epoch's updates are under way (its state is not whole)
+        self.interrupted = False  # fit() returned because should_stop() said so (not saved in a checkpoint)
 
     # ----------------------------------------------------------------------------------------
     def train_epoch(self) -> float:
@@ -114,7 +119,11 @@ class Trainer:
 
     def fit(self) -> None:
         t0 = time.perf_counter()
+        self.interrupted = False
         while self.epoch < self.max_epochs and not self.stopped_early:
+            if self.should_stop is not None and self.should_stop():  # an epoch boundary: the state is whole
+                self.interrupted = True
+                break
             lr = float(self.optimizer.param_groups[0]["lr"])
             self.mid_epoch = True
             train_loss = self.train_epoch()
