@@ -109,7 +109,9 @@ def test_export_of_a_confident_model_with_large_logits(tmp_path, tiny_checkpoint
         last = sorted(k for k in state if k.endswith(".weight"))[-1]
         state[last] = state[last] * 60.0
     big = tmp_path / "big.pt"
-    torch.save(ckpt, big)
+    from ur10fd.io.checkpoint import save_atomic
+
+    save_atomic(ckpt, big)  # with a fresh content digest: torch.save would keep the old one, and be refused
     info = export(big, tmp_path / "out")
     assert info["check"]["onnx_logits"] <= info["check"]["tolerance"]
     assert info["check"]["tolerance"] > 1e-5  # scaled with the logits

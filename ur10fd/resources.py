@@ -9,6 +9,7 @@ published tables, pretrained models). Nothing here reads outside the package or 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 ASSETS_DIR = PACKAGE_DIR / "assets"
@@ -16,6 +17,12 @@ ASSETS_DIR = PACKAGE_DIR / "assets"
 #: Models shipped inside the package, loadable by name (``checkpoint=study``, ``load_diagnoser("study")``).
 SHIPPED_MODELS = {
     "study": ASSETS_DIR / "models" / "study.json",  # the seed study's exported 6-13-13-7 network (200 Hz, 0.5 deg)
+}
+
+#: The SHA-256 of each shipped model's file, verified whenever it is loaded (a damaged or edited
+#: package file is refused, not served). A new entry in :data:`SHIPPED_MODELS` needs one here.
+SHIPPED_SHA256 = {
+    "study": "54621b21eeed9ffb9ce720a160a5408d55da5845de8cee6ca9d6e17c2bcfd54c",
 }
 
 
@@ -48,3 +55,18 @@ def shipped_model(name: str) -> Path:
         return SHIPPED_MODELS[name]
     except (KeyError, TypeError):
         raise ValueError(f"no shipped model {name!r}; shipped: {', '.join(sorted(SHIPPED_MODELS))}") from None
+
+
+def shipped_sha256(path: str | Path) -> Optional[str]:
+    """The recorded SHA-256 of ``path`` if it is a shipped model's file (``checkpoint=study`` resolves to one),
+    else None; a shipped model without a recorded digest is a ``RuntimeError`` (a packaging bug)."""
+    try:
+        resolved = Path(path).resolve()
+    except (OSError, RuntimeError, TypeError):
+        return None
+    for name, file in SHIPPED_MODELS.items():
+        if file.resolve() == resolved:
+            if name not in SHIPPED_SHA256:
+                raise RuntimeError(f"shipped model {name!r} has no SHA-256 in ur10fd.resources.SHIPPED_SHA256")
+            return SHIPPED_SHA256[name]
+    return None

@@ -1,4 +1,4 @@
-"""Checkpoints: written atomically, loadable with ``torch.load(weights_only=True)``.
+"""Checkpoints: written atomically, loadable with ``torch.load(weights_only=True)``, verified on load.
 
 A checkpoint is a plain dict of tensors and Python containers::
 
@@ -6,13 +6,24 @@ A checkpoint is a plain dict of tensors and Python containers::
     model: {name, kwargs, in_features, n_classes, state}, optimizer: state,
     trainer: {best_val_loss, best_epoch, bad_epochs, history, best_model_state},
     rng: {torch, python, numpy, source}, config (plain dict), scaler (state dict),
-    feature_names, class_names
+    feature_names, class_names, digest
+
+``digest`` (format 2) is the SHA-256 of everything else (:func:`content_digest`), written by
+:func:`save_atomic` and verified by :func:`load`: ``torch.load`` does not check the zip's CRCs,
+so without it one flipped bit loads as a silently changed model. :func:`load` also checks the
+declared architecture against the stored tensors and the size bounds of
+:mod:`ur10fd.learn.models` before anything is built, and refuses a model with a non-finite
+weight, buffer or scaler bound. Every refusal is a one-line ``ValueError`` naming the file.
 
 :func:`rebuild_model` turns one back into a ready model and scaler for a later experiment.
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
+import json
+import math
 import os
 import random
 import tempfile
@@ -23,17 +34,73 @@ from typing import Any, Optional
 import numpy as np
 import torch
 
-from ur10fd.learn.models import build_model
+from ur10fd.learn.models import MAX_PARAMETERS, build_model, check_widths, nonfinite
 from ur10fd.learn.normalisation import MinMaxScaler
 
-FORMAT_VERSION = 1
+#: 2: a content digest (``digest``) in every file; 1 (read still): none.
+FORMAT_VERSION = 2
 REQUIRED = ("format_version", "model", "config", "scaler", "feature_names", "class_names", "epoch")
+#: Floating dtypes a stored model tensor may have.
+MODEL_DTYPES = (torch.float16, torch.bfloat16, torch.float32, torch.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# The content digest
+# --------------------------------------------------------------------------------------------
+def _put(h, tag: bytes, data: bytes) -> None:
+    h.update(tag + len(data).to_bytes(8, "little") + data)
+
+
+def _leaf_json(x) -> bytes:
+    return json.dumps(x, sort_keys=True, separators=(",", ":"), allow_nan=True).encode()
+
+
+def _feed(h, x) -> None:
+    """Hash ``x`` canonically: dicts by sorted key, lists and tuples in order, tensors as dtype,
+    shape and bytes, other leaves as canonical JSON (their type and repr if JSON has none)."""
+    if isinstance(x, torch.Tensor):
+        t = x.detach()
+        if t.layout != torch.strided:
+            raise TypeError(f"a {t.layout} tensor cannot be digested")
+        t = t.cpu().contiguous().reshape(-1)
+        _put(h, b"T", f"{t.dtype}|{tuple(x.shape)}".encode())
+        _put(h, b"B", t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    elif isinstance(x, dict):
+        keys = sorted(((_leaf_json(k) if isinstance(k, (str, int, float, bool)) or k is None
+                        else f"{type(k).__qualname__}:{k!r}".encode()), k) for k in x)
+        _put(h, b"D", str(len(keys)).encode())
+        for enc, k in keys:
+            _put(h, b"K", enc)
+            _feed(h, x[k])
+    elif isinstance(x, (list, tuple)):
+        _put(h, b"L", str(len(x)).encode())
+        for v in x:
+            _feed(h, v)
+    elif isinstance(x, (str, int, float, bool)) or x is None:
+        _put(h, b"J", _leaf_json(x))
+    elif isinstance(x, (bytes, bytearray)):
+        _put(h, b"Y", bytes(x))
+    else:  # torch.dtype, torch.device, ...: what weights_only can hold besides the above
+        _put(h, b"O", f"{type(x).__module__}.{type(x).__qualname__}:{x!r}".encode())
+
+
+def content_digest(ckpt: dict) -> str:
+    """SHA-256 (hex) of every entry of ``ckpt`` but ``digest``: the model and best-model states,
+    the optimiser state, the RNG states, the scaler, the config and every other value, in a
+    canonical order (sorted keys; tensors by dtype, shape and bytes; other leaves as JSON)."""
+    h = hashlib.sha256()
+    _feed(h, {k: v for k, v in ckpt.items() if k != "digest"})
+    return h.hexdigest()
 
 
 def save_atomic(obj: Any, path: Path) -> None:
     """torch.save to a temp file in the same folder, fsync, then rename over ``path``: a crash
-    leaves either the old file or the new one, never half of one."""
+    leaves either the old file or the new one, never half of one. A checkpoint (a dict with a
+    ``format_version``) is written with its :func:`content_digest` as ``digest`` (``obj`` itself
+    is not changed)."""
     path = Path(path)
+    if isinstance(obj, dict) and "format_version" in obj:
+        obj = {**obj, "digest": content_digest(obj)}
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -75,34 +142,236 @@ def set_rng_state(state: dict) -> None:
     np.random.set_state((n["kind"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"]))
 
 
-def load(path: str | Path) -> dict:
-    """Load and check a ur10fd checkpoint; one-line ValueError for anything wrong with it."""
+# --------------------------------------------------------------------------------------------
+# Loading and checking
+# --------------------------------------------------------------------------------------------
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0][:200]}" if text else type(exc).__name__
+
+
+def load(path: str | Path, sha256: Optional[str] = None) -> dict:
+    """Load and check a ur10fd checkpoint; one-line ValueError for anything wrong with it.
+
+    Checked, in this order: it reads (any error of ``torch.load`` is one line); it is a ur10fd
+    checkpoint of a format this ur10fd reads; its ``digest`` matches its content (format >= 2;
+    format 1 has none); the declared model (``model.kwargs``, ``in_features``, ``n_classes``) is
+    within the size bounds and is what the stored states hold, tensor by tensor, before any model
+    is built; names and scaler bounds have one entry per feature / class; every model weight,
+    buffer and scaler bound is finite. ``sha256``: the file's expected SHA-256 (a shipped model's).
+    """
     path = Path(path)
+    where = f"checkpoint {str(path)!r}"
     if not path.is_file():
-        raise ValueError(f"checkpoint {str(path)!r} does not exist")
+        raise ValueError(f"{where} does not exist")
     try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise ValueError(f"checkpoint {str(path)!r} cannot be read as a ur10fd checkpoint: {type(exc).__name__}") from None
+        if sha256 is not None:
+            data = path.read_bytes()
+            got = hashlib.sha256(data).hexdigest()
+            if got != sha256:
+                raise ValueError(f"{where}: its sha256 {got} differs from the {sha256} recorded for this shipped "
+                                 "model (the package's file is damaged or was changed: reinstall ur10fd)")
+            ckpt = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+        else:
+            ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # zip, unpickling, decoding errors ...: whatever a damaged file raises
+        if type(exc) is ValueError and str(exc).startswith(where):
+            raise
+        raise ValueError(f"{where} cannot be read as a ur10fd checkpoint: {_first_line(exc)}") from None
     if not isinstance(ckpt, dict) or any(k not in ckpt for k in REQUIRED):
         missing = [k for k in REQUIRED if not isinstance(ckpt, dict) or k not in ckpt]
-        raise ValueError(f"checkpoint {str(path)!r} is not a ur10fd checkpoint (missing {', '.join(missing)})")
-    if ckpt["format_version"] > FORMAT_VERSION:
-        raise ValueError(
-            f"checkpoint {str(path)!r} has format_version {ckpt['format_version']}; this ur10fd reads <= {FORMAT_VERSION}"
-        )
+        raise ValueError(f"{where} is not a ur10fd checkpoint (missing {', '.join(missing)})")
+    version = ckpt["format_version"]
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise ValueError(f"{where}: format_version must be an integer, got {repr(version)[:60]}")
+    if version > FORMAT_VERSION:
+        raise ValueError(f"{where} has format_version {version}; this ur10fd reads <= {FORMAT_VERSION}")
+    try:
+        verify_digest(ckpt, where)
+        check_checkpoint(ckpt, where)
+    except Exception as exc:
+        if type(exc) is ValueError:
+            raise
+        # a value of a type no check expected: still one line
+        raise ValueError(f"{where} is not a well-formed ur10fd checkpoint: {_first_line(exc)}") from None
     return ckpt
 
 
-def rebuild_model(ckpt: dict, which: str = "best") -> tuple[torch.nn.Module, MinMaxScaler]:
+def verify_digest(ckpt: dict, where: str = "checkpoint") -> None:
+    """The recorded ``digest`` equals the content's (required from format 2 on)."""
+    recorded = ckpt.get("digest")
+    if recorded is None:
+        if ckpt["format_version"] >= 2:
+            raise ValueError(f"{where} has format_version {ckpt['format_version']} but no content digest; "
+                             "refusing an unverifiable file")
+        return
+    if not isinstance(recorded, str) or content_digest(ckpt) != recorded:
+        raise ValueError(f"{where}: its content does not match its digest (the file is damaged or was changed "
+                         "after it was written); refusing it")
+
+
+def _int(x, what: str, where: str) -> int:
+    if not isinstance(x, int) or isinstance(x, bool):
+        raise ValueError(f"{where}: {what} must be an integer, got {x!r}"[:300])
+    return x
+
+
+def _names(x, n: int, what: str, where: str, allow_empty: bool = False) -> None:
+    if not isinstance(x, (list, tuple)) or not all(isinstance(s, str) for s in x):
+        raise ValueError(f"{where}: {what} must be a list of strings")
+    if len(x) != n and not (allow_empty and len(x) == 0):
+        raise ValueError(f"{where}: {what} has {len(x)} names but the model has {n}")
+
+
+def declared_shapes(spec: dict, where: str = "checkpoint") -> tuple[dict, list]:
+    """The state-dict shapes ``{key: torch.Size}`` and parameter names of the model ``spec``
+    (``{name, kwargs, in_features, n_classes}``) declares, built on the meta device (no memory)
+    after its widths were checked against the size bounds; one-line ``ValueError`` otherwise."""
+    if not isinstance(spec, dict) or not {"name", "kwargs", "in_features", "n_classes", "state"} <= set(spec):
+        raise ValueError(f"{where}: model must hold name, kwargs, in_features, n_classes, state")
+    name, kwargs = spec["name"], spec["kwargs"]
+    if not isinstance(name, str) or not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
+        raise ValueError(f"{where}: model.name must be a string and model.kwargs a dict of named values")
+    F = _int(spec["in_features"], "model.in_features", where)
+    C = _int(spec["n_classes"], "model.n_classes", where)
+    if F < 1 or C < 2:
+        raise ValueError(f"{where}: model declares in_features={F}, n_classes={C}; need >= 1 and >= 2")
+    hidden = kwargs.get("hidden")
+    if hidden is not None:
+        ints = isinstance(hidden, (list, tuple)) and all(isinstance(h, int) and not isinstance(h, bool) for h in hidden)
+        if not ints:
+            raise ValueError(f"{where}: model.kwargs.hidden must be a list of integers, got {hidden!r}"[:300])
+        if any(h < 1 for h in hidden):
+            raise ValueError(f"{where}: model.kwargs.hidden widths must be >= 1, got {list(hidden)}"[:300])
+        check_widths([F, *hidden, C], where)  # arithmetic only: before anything of those sizes exists
+    else:
+        check_widths([F, C], where)
+    try:
+        with torch.device("meta"):
+            meta = build_model(name, F, C, **kwargs)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    n_params = sum(p.numel() for p in meta.parameters())
+    if n_params > MAX_PARAMETERS:
+        raise ValueError(f"{where}: model has {n_params} parameters, over MAX_PARAMETERS={MAX_PARAMETERS} "
+                         "(ur10fd.learn.models); refusing to build it")
+    return {k: v.shape for k, v in meta.state_dict().items()}, [k for k, _ in meta.named_parameters()]
+
+
+def _check_state(state, shapes: dict, what: str, where: str) -> None:
+    if not isinstance(state, dict) or not all(isinstance(k, str) for k in state):
+        raise ValueError(f"{where}: {what} must be a dict of named tensors")
+    missing, extra = [k for k in shapes if k not in state], [k for k in state if k not in shapes]
+    if missing or extra:
+        raise ValueError(f"{where}: {what} does not match the declared model (missing {missing or 'none'}, "
+                         f"unexpected {extra or 'none'})"[:400])
+    for k, shape in shapes.items():
+        t = state[k]
+        if not isinstance(t, torch.Tensor) or t.layout != torch.strided or t.dtype not in MODEL_DTYPES:
+            got = f"a {t.dtype} tensor" if isinstance(t, torch.Tensor) else f"a {type(t).__name__}"
+            raise ValueError(f"{where}: {what} {k} is {got}; expected a dense floating-point tensor")
+        if t.shape != shape:
+            raise ValueError(f"{where}: {what} {k} has shape {tuple(t.shape)} but the declared model has "
+                             f"{tuple(shape)}")
+        bad = nonfinite(t)
+        if bad:
+            raise ValueError(f"{where}: {what} {k} has {bad} non-finite values; refusing a broken model")
+
+
+def check_checkpoint(ckpt: dict, where: str = "checkpoint") -> None:
+    """The structural, size and finiteness checks of :func:`load` (after the digest)."""
+    spec = ckpt["model"]
+    shapes, param_names = declared_shapes(spec, where)
+    F, C = spec["in_features"], spec["n_classes"]
+    _check_state(spec["state"], shapes, "model weight", where)
+    trainer = ckpt.get("trainer")
+    if trainer is not None and not isinstance(trainer, dict):
+        raise ValueError(f"{where}: trainer must be a dict")
+    if trainer and trainer.get("best_model_state"):
+        _check_state(trainer["best_model_state"], shapes, "best-model weight", where)
+    _names(ckpt["class_names"], C, "class_names", where)
+    _names(ckpt["feature_names"], F, "feature_names", where)
+    _check_scaler(ckpt["scaler"], F, where)
+    _check_optimizer(ckpt.get("optimizer"), spec["state"], param_names, where)
+    _check_config(ckpt, where)
+
+
+def _check_scaler(sc, F: int, where: str) -> None:
+    if not isinstance(sc, dict) or "xmin" not in sc or "xmax" not in sc:
+        raise ValueError(f"{where}: scaler must hold xmin and xmax")
+    for key in ("xmin", "xmax"):
+        t = sc[key]
+        if not isinstance(t, torch.Tensor) or t.layout != torch.strided or not t.is_floating_point():
+            raise ValueError(f"{where}: scaler {key} must be a floating-point tensor, got {type(t).__name__}")
+        if t.shape != (F,):
+            raise ValueError(f"{where}: scaler {key} has shape {tuple(t.shape)}; the model has {F} features")
+        bad = nonfinite(t)
+        if bad:
+            raise ValueError(f"{where}: scaler {key} has {bad} non-finite values; refusing a broken model")
+    below = torch.nonzero(sc["xmax"].double() < sc["xmin"].double()).flatten().tolist()
+    if below:
+        raise ValueError(f"{where}: scaler xmax < xmin for feature(s) {below}; refusing a broken model")
+    eps = sc.get("eps", 1e-9)
+    if not isinstance(eps, (int, float)) or isinstance(eps, bool) or not math.isfinite(eps) or eps <= 0:
+        raise ValueError(f"{where}: scaler eps must be a finite number > 0, got {eps!r}")
+    if not isinstance(sc.get("clip", True), bool):
+        raise ValueError(f"{where}: scaler clip must be true or false")
+    _names(sc.get("feature_names", ()), F, "scaler feature_names", where, allow_empty=True)
+
+
+def _check_optimizer(opt, state: dict, param_names: list, where: str) -> None:
+    """The optimiser's per-parameter tensors (a resume loads them) have their parameter's shape."""
+    if opt is None:
+        return
+    if not isinstance(opt, dict) or not isinstance(opt.get("state", {}), dict):
+        raise ValueError(f"{where}: optimizer must be an optimiser state dict")
+    for idx, entry in opt.get("state", {}).items():
+        if not isinstance(idx, int) or not 0 <= idx < len(param_names) or not isinstance(entry, dict):
+            raise ValueError(f"{where}: optimizer state has an entry {idx!r} for no parameter of the model"[:300])
+        shape = state[param_names[idx]].shape
+        for key, t in entry.items():
+            if isinstance(t, torch.Tensor) and t.ndim > 0 and t.shape != shape:
+                raise ValueError(f"{where}: optimizer state {key} of {param_names[idx]} has shape {tuple(t.shape)}, "
+                                 f"the parameter {tuple(shape)}")
+
+
+def _check_config(ckpt: dict, where: str) -> None:
+    """The training config the evaluate / monitor / export / resume paths rebuild from agrees with
+    the stored model: the same model node, features of ``in_features`` values."""
+    cfg, spec = ckpt["config"], ckpt["model"]
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{where}: config must be a dict")
+    model = cfg.get("model")
+    if isinstance(model, dict) and "name" in model:
+        fields = {k: v for k, v in model.items() if k != "name"}
+        if model["name"] != spec["name"] or any(fields.get(k) != v for k, v in spec["kwargs"].items()):
+            raise ValueError(f"{where}: its config's model ({model['name']}, {fields}) is not the model it stores "
+                             f"({spec['name']}, {spec['kwargs']})"[:400])
+    feature = cfg.get("features", "pose_rpy")
+    name = feature.get("name") if isinstance(feature, dict) else feature
+    if isinstance(name, str):
+        from ur10fd.learn.features import FEATURES
+
+        if name in FEATURES and FEATURES.get(name).dim != spec["in_features"]:
+            raise ValueError(f"{where}: features={name} has {FEATURES.get(name).dim} values but the model takes "
+                             f"{spec['in_features']}")
+
+
+def rebuild_model(ckpt: dict, which: str = "best", source: str = "checkpoint") -> tuple[torch.nn.Module, MinMaxScaler]:
     """The checkpoint's model (``best`` weights, or ``last``) in eval mode, and its scaler.
-    ``last`` needs a ``last.pt``: a ``best.pt`` holds the best weights only."""
+    ``last`` needs a ``last.pt``: a ``best.pt`` holds the best weights only. ``source`` names the
+    file in the one-line errors."""
     spec = ckpt["model"]
     if which == "last" and ckpt.get("weights") == "best":
         raise ValueError("which=last needs a last.pt checkpoint: this best.pt holds the best-validation weights only")
+    declared_shapes(spec, source)  # the size bounds, before a real model is built
     model = build_model(spec["name"], spec["in_features"], spec["n_classes"], **spec["kwargs"])
-    state = ckpt["trainer"]["best_model_state"] if which == "best" and ckpt["trainer"].get("best_model_state") else spec["state"]
-    model.load_state_dict(state)
+    best = (ckpt.get("trainer") or {}).get("best_model_state")
+    state = best if which == "best" and best else spec["state"]
+    try:
+        model.load_state_dict(state)
+    except (RuntimeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{source}: its weights do not fit its declared model: {_first_line(exc)}") from None
     model.eval()
     return model, MinMaxScaler.from_state_dict(ckpt["scaler"])
 
@@ -146,20 +415,31 @@ def resolve_checkpoint(name_or_path: str | Path, key: str = "checkpoint") -> Pat
 
 def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
     """A ur10fd checkpoint (``.pt``), the study's exported-network JSON, or a shipped model by name
-    (``"study"``), as a :class:`Diagnoser`."""
+    (``"study"``, its file's SHA-256 verified), as a :class:`Diagnoser`; every check of :func:`load`
+    (or of :func:`ur10fd.learn.models.load_exported_bpnn`) first, one-line ``ValueError``."""
+    from ur10fd.resources import shipped_sha256
+
     path = resolve_checkpoint(path)
+    expected = shipped_sha256(path)
     if path.suffix == ".json":
         from ur10fd.learn.models import load_exported_bpnn
 
-        model, scaler, meta = load_exported_bpnn(path)
+        model, scaler, meta = load_exported_bpnn(path, sha256=expected)
         order = meta.get("feature_order") or []
         if list(order) != ["x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"]:
             raise ValueError(f"exported network {str(path)!r} has feature_order {order}; ur10fd serves pose_rpy only")
         model.eval()
         return Diagnoser(model, scaler, "pose_rpy", list(meta.get("class_order") or []), None, str(path), "exported")
-    ckpt = load(path)
-    model, scaler = rebuild_model(ckpt, which)
+    ckpt = load(path, sha256=expected)
+    where = f"checkpoint {str(path)!r}"
+    model, scaler = rebuild_model(ckpt, which, where)
     feature = ckpt["config"].get("features", "pose_rpy")  # a string before the feature groups
-    return Diagnoser(model, scaler, feature["name"] if isinstance(feature, dict) else str(feature),
-                     list(ckpt["class_names"]), ckpt["config"], str(path), "checkpoint",
-                     int(ckpt.get("robot", {}).get("dof", 6)), ckpt.get("config_unresolved"))
+    feature = feature.get("name") if isinstance(feature, dict) else feature
+    if not isinstance(feature, str):
+        raise ValueError(f"{where}: its config's features must name a feature kind, got {feature!r}"[:300])
+    robot = ckpt.get("robot") or {}
+    dof = robot.get("dof", 6) if isinstance(robot, dict) else None
+    if not isinstance(dof, int) or isinstance(dof, bool) or dof < 1:
+        raise ValueError(f"{where}: robot.dof must be an integer >= 1, got {dof!r}"[:300])
+    return Diagnoser(model, scaler, feature, list(ckpt["class_names"]), ckpt["config"], str(path), "checkpoint",
+                     dof, ckpt.get("config_unresolved"))

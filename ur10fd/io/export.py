@@ -50,7 +50,16 @@ class DeployedDiagnoser(nn.Module):
 
 
 def max_diff(a: torch.Tensor, b: torch.Tensor) -> float:
-    return float((a.to(torch.float64) - b.to(torch.float64)).abs().max())
+    """Largest absolute difference; ``inf`` if a value of either is NaN or infinite (a NaN
+    difference is a failure, never smaller than a tolerance), or if the shapes differ."""
+    a, b = a.to(torch.float64), b.to(torch.float64)
+    if a.shape != b.shape:
+        return float("inf")
+    if a.numel() == 0:
+        return 0.0
+    if not (bool(torch.isfinite(a).all()) and bool(torch.isfinite(b).all())):
+        return float("inf")
+    return float((a - b).abs().max())
 
 
 def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, source: str = "",
@@ -59,10 +68,11 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
     ``check_features`` (raw features (M, F); None: not checked); returns the content of
     ``export.json``."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     module = DeployedDiagnoser(diagnoser).eval()
     F = diagnoser.scaler.xmin.shape[0]
     example = torch.zeros(2, F, dtype=torch.float64)
+    check_diagnoser(diagnoser, module, example)
+    out_dir.mkdir(parents=True, exist_ok=True)
     ts_path, onnx_path = out_dir / TORCHSCRIPT_NAME, out_dir / ONNX_NAME
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # torch 2.13 deprecates TorchScript; it still works
@@ -92,11 +102,37 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
     return info
 
 
+def check_diagnoser(diagnoser: Diagnoser, module: DeployedDiagnoser, example: torch.Tensor) -> None:
+    """Before a file is written: one output per class name, finite bounds and weights."""
+    where = diagnoser.source or "the diagnoser"
+    names = list(diagnoser.class_names or [])
+    with torch.no_grad():
+        try:
+            logits, _ = module(example)
+        except RuntimeError as exc:
+            raise ValueError(f"{where}: the network does not take its scaler's {example.shape[1]} features: "
+                             f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if logits.shape[-1] != len(names):
+        raise ValueError(f"{where}: the network has {logits.shape[-1]} outputs but {len(names)} class names "
+                         f"({', '.join(map(str, names)) or 'none'}); refusing to export it")
+    tensors = {"scaler xmin": module.xmin, "scaler span": module.span,
+               **{f"model {k}": v for k, v in diagnoser.model.state_dict().items()}}
+    for name, t in tensors.items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise ValueError(f"{where}: {name} has {int((~torch.isfinite(t)).sum())} non-finite values; "
+                             "refusing to export a broken model")
+
+
 def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor) -> dict:
     """Largest differences of the exported files' outputs from the checkpoint's, on the raw
     features ``X`` (M, F); raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32), relative
-    to the size of the logits (a trained net's logits reach tens; float32 keeps ~7 digits)."""
+    to the size of the logits (a trained net's logits reach tens; float32 keeps ~7 digits). A NaN
+    or infinite output, the checkpoint's or a file's, is a failure (:func:`max_diff`: ``inf``)."""
     ref_logits = diagnoser.logits(X)
+    bad = torch.nonzero(~torch.isfinite(ref_logits).all(dim=-1)).flatten()
+    if bad.numel():
+        raise ValueError(f"the checkpoint's own logits are not finite on {bad.numel()} of {X.shape[0]} check samples "
+                         f"(sample {int(bad[0])} first); the files are written but cannot be verified")
     ref_post = torch.softmax(ref_logits, -1)
     dtype = ref_logits.dtype
     tol = (1e-12 if dtype == torch.float64 else 1e-5) * max(1.0, float(ref_logits.abs().max()))
@@ -117,7 +153,7 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor
         out["onnx_logits"] = max_diff(torch.from_numpy(l_ox), ref_logits)
         out["onnx_posteriors"] = max_diff(torch.from_numpy(p_ox), ref_post)
     worst = max(v for k, v in out.items() if k.endswith(("_logits", "_posteriors")))
-    if worst > tol:
+    if not worst <= tol:  # NaN-proof: a NaN is not <= anything
         raise ValueError(f"exported outputs differ from the checkpoint's by {worst:.3g} (> {tol:.3g}); "
                          f"the files are written but do not reproduce it: {out}")
     return out

@@ -85,6 +85,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     task = build("task", scen.task)
     Y = task.targets(ds.mask[idx])
     logits = diag.logits(ds.X[idx])
+    check_finite_logits(logits, diag.source)
     m = task.scores(logits, Y)
     names = task.output_names(robot.dof)
     result = {
@@ -113,6 +114,16 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     result["wall_time_s"] = time.perf_counter() - t0
     write_json(out_dir / "metrics.json", result)
     return result
+
+
+def check_finite_logits(logits: torch.Tensor, source: str) -> None:
+    """Refuse to score non-finite outputs (a model or an input that overflows): one line naming
+    how many samples and the first few, instead of metrics over NaN."""
+    bad = torch.nonzero(~torch.isfinite(logits).all(dim=-1)).flatten()
+    if bad.numel():
+        first = ", ".join(str(int(i)) for i in bad[:5]) + (", ..." if bad.numel() > 5 else "")
+        raise ValueError(f"{source}: the model's logits are not finite on {bad.numel()} of {logits.shape[0]} samples "
+                         f"(sample {first}); refusing to report metrics over them")
 
 
 def validate_eval(cfg: DictConfig) -> None:

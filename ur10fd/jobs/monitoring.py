@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from ur10fd.config.build import Scenario, build_scenario
 from ur10fd.io.checkpoint import load_diagnoser
-from ur10fd.online.decision import DecisionLogic, DecisionParams
+from ur10fd.online.decision import DIAGNOSIS_FAILED, DecisionLogic, DecisionParams
 from ur10fd.online.sample import SampleDiagnoser
 from ur10fd.online.sources import PoseLogSource, ScenarioSource
 from ur10fd.online.stream import run_stream, summarise
@@ -38,7 +39,12 @@ def _joints(joint):
 
 def run_monitor(cfg, out_dir: Path) -> dict:
     """The whole monitor job: stream, then ``trace.csv``, ``scopes.png``, ``summary.json`` in
-    ``out_dir``. Returns the summary."""
+    ``out_dir``. Returns the summary.
+
+    Samples whose posteriors are not finite are diagnosis failures
+    (:data:`~ur10fd.online.decision.DIAGNOSIS_FAILED` in the trace, ``diagnosis_failures`` in the
+    summary): with any, the outputs are written and then a one-line ``ValueError`` says how many
+    (the entry point's exit status 2), never a "fault not detected"."""
     from ur10fd.config.monitor import validate
     from ur10fd.io.jsonio import write_json
 
@@ -60,15 +66,16 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     logic = DecisionLogic(diag.n_classes, params)
     live = LiveView((source.dof, diag.n_features, diag.n_classes), cfg.live_every) if cfg.live else None
     # warm-up outside the measured loop: first calls page in code paths and buffers
-    for k in range(min(20, source.n)):
-        diag(source.step(k)[2], None)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # overflows are counted in the loop
+        for k in range(min(20, source.n)):
+            diag(source.step(k)[2], None)
     trace = run_stream(source, diag, logic, realtime=cfg.realtime, on_sample=live)
     truth = source.truth()
     summary = summarise(trace, truth, onset if onset is not None else 0.0, hz)
     summary.update({"checkpoint": str(cfg.checkpoint), "diagnoser": diagnoser.kind, "mode": "log" if cfg.log else "scenario",
                     "log": cfg.log, "fast_path": diag.fast, "realtime": bool(cfg.realtime),
                     "decision_params": params.__dict__, "class_names": trace.class_names,
-                    "posterior_mean": trace.posteriors.mean(0).tolist()})
+                    "posterior_mean": _posterior_mean(trace)})
     write_trace_csv(out_dir / "trace.csv", trace)
     if cfg.scopes:
         from ur10fd.io import plots
@@ -79,7 +86,18 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     write_json(out_dir / "summary.json", summary)
     if live is not None:
         live.plt.ioff()
+    failed = summary["diagnosis_failures"]
+    if failed:
+        raise ValueError(f"diagnosis failed on {failed} of {summary['n_samples']} samples (non-finite posteriors, "
+                         f"the first at t = {summary['first_diagnosis_failure_t_s']:.4g} s): the model or its input "
+                         f"overflows; trace.csv and summary.json are in {out_dir}")
     return summary
+
+
+def _posterior_mean(trace) -> list | None:
+    """Mean posteriors over the samples diagnosed (None if none was)."""
+    ok = trace.decision != DIAGNOSIS_FAILED
+    return trace.posteriors[ok].mean(0).tolist() if np.any(ok) else None
 
 
 def closing_line(s: dict, out_dir: Path) -> str:

@@ -39,8 +39,13 @@ def classification_metrics(logits: torch.Tensor, y: torch.Tensor) -> dict:
     ``cross_entropy`` (mean over samples, nats), ``cross_entropy_per_element`` (the same divided
     by C: MATLAB's ``crossentropy`` normalisation, comparable with the study's tables),
     ``per_class_recall`` and ``confusion_matrix`` (rows: true class, columns: predicted).
+    Non-finite logits are a one-line ``ValueError``, not scores.
     """
     logits = logits.detach().to(torch.float64)
+    bad = int((~torch.isfinite(logits).all(dim=-1)).sum()) if logits.numel() else 0
+    if bad:
+        raise ValueError(f"the logits are not finite on {bad} of {logits.shape[0]} samples; "
+                         "refusing to score them (accuracy over NaN posteriors is argmax's class 0)")
     C = logits.shape[-1]
     post = posteriors(logits)
     ce = torch.nn.functional.cross_entropy(logits, y).item()
@@ -60,5 +65,7 @@ def classification_metrics(logits: torch.Tensor, y: torch.Tensor) -> dict:
 def roc_curves(logits: torch.Tensor, y: torch.Tensor) -> tuple[list, list]:
     """One-vs-rest ROC per class: (fpr list, tpr list), each entry a 1-D tensor."""
     post = posteriors(logits.detach().to(torch.float64))
+    if not bool(torch.isfinite(post).all()):
+        raise ValueError("the logits are not finite; refusing to draw ROC curves over them")
     fpr, tpr, _ = MulticlassROC(num_classes=post.shape[-1], thresholds=None)(post, y)
     return list(fpr), list(tpr)

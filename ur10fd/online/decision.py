@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,7 +10,9 @@ import numpy as np
 NO_FAULT = 0
 #: Truth label of a sample whose fault is on several joints (no single-label class).
 SEVERAL = -1
-
+#: Decision (and predicted label) of a sample whose posteriors are not finite (NaN or inf: an
+#: input or a model that overflows): no class at all, never ``NO_FAULT``.
+DIAGNOSIS_FAILED = -2
 
 
 # --------------------------------------------------------------------------------------------
@@ -58,7 +61,11 @@ class DecisionParams:
 class DecisionLogic:
     """Per-sample decision from posteriors; no allocation per sample.
 
-    ``update(post (C,), predicted)`` -> decided class. The decision starts at no fault (0).
+    ``update(post (C,), predicted)`` -> decided class, ``predicted`` being ``post.argmax()``. The
+    decision starts at no fault (0). A sample whose posteriors are not finite is a diagnosis
+    failure: ``update`` returns :data:`DIAGNOSIS_FAILED` for it, counts it in ``failures`` and
+    leaves the smoothing untouched (the sample neither votes nor enters the EMA); the next finite
+    sample continues from the last decision made before it (``held``).
     """
 
     def __init__(self, n_classes: int, params: DecisionParams = DecisionParams()):
@@ -72,6 +79,8 @@ class DecisionLogic:
 
     def reset(self) -> None:
         self.decision = NO_FAULT
+        self.held = NO_FAULT  # the last decision made on finite posteriors
+        self.failures = 0
         self._k = 0
         self._score[:] = 0
         self._votes[:] = 0
@@ -83,6 +92,12 @@ class DecisionLogic:
         return self._score
 
     def update(self, post: np.ndarray, predicted: int) -> int:
+        # NumPy's argmax of a vector holding a NaN is that NaN's index, and softmax turns any
+        # non-finite logit into NaN posteriors: the argmax's value tells (without an allocation)
+        if predicted == DIAGNOSIS_FAILED or not math.isfinite(post[predicted]):
+            self.failures += 1
+            self.decision = DIAGNOSIS_FAILED
+            return DIAGNOSIS_FAILED
         p = self.params
         s = self._score
         if p.smoothing == "ema":
@@ -104,12 +119,12 @@ class DecisionLogic:
             s[:] = post
         self._k += 1
         best = int(s.argmax())
-        d = self.decision
+        d = self.held
         if best != d and s[best] >= p.enter:
             d = best
         elif d != NO_FAULT and s[d] < p.exit:
             d = NO_FAULT
-        self.decision = d
+        self.decision = self.held = d
         return d
 
 

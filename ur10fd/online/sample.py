@@ -52,6 +52,14 @@ class SampleDiagnoser:
         self.n_classes = len(diagnoser.class_names) or diagnoser.robot_dof + 1
         model = diagnoser.model
         self.dtype = next(model.parameters()).dtype
+        with torch.no_grad():  # the model's own sizes, before buffers are laid out for them
+            try:
+                out = model(torch.zeros(1, self.n_features, dtype=self.dtype))
+            except RuntimeError as exc:
+                raise ValueError(f"{diagnoser.source}: the model does not take the {self.n_features} "
+                                 f"{diagnoser.feature} features: {str(exc).splitlines()[0] if str(exc) else exc}") from None
+        if tuple(out.shape) != (1, self.n_classes):
+            raise ValueError(f"{diagnoser.source}: the model has {out.shape[-1]} outputs but {self.n_classes} classes")
         np_dtype = np.float64 if self.dtype == torch.float64 else np.float32
         self._f = np.empty(self.n_features)
         scaler = diagnoser.scaler
@@ -145,9 +153,19 @@ class SampleDiagnoser:
         tol = 1e-12 if self.dtype == torch.float64 else 1e-5
         err = 0.0
         for k in range(n):
-            p, f, _ = self(T[k].numpy(), None if nominal is None else nominal[k].numpy())
-            err = max(err, float(np.abs(p - ref[k].numpy()).max()), float(np.abs(f - X[k].numpy()).max()) * 1e-3)
-        if err > tol:
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # an overflow: compared below
+                p, f, _ = self(T[k].numpy(), None if nominal is None else nominal[k].numpy())
+            r = ref[k].numpy()
+            finite = np.isfinite(p)
+            if (finite != np.isfinite(r)).any() or not np.isfinite(f).all():
+                # one path gives NaN / inf where the other does not: the network overflows
+                raise ValueError(f"{self.diagnoser.source}: the network's outputs are not finite on some poses and "
+                                 "the per-sample and batched paths disagree on which (it overflows); refusing it")
+            # both paths NaN at the same place agree: the loop reports those samples as failures
+            if finite.any():
+                err = max(err, float(np.abs(p[finite] - r[finite]).max()))
+            err = max(err, float(np.abs(f - X[k].numpy()).max()) * 1e-3)
+        if not err <= tol:
             raise RuntimeError(f"per-sample diagnosis differs from the batched stages by {err:.3g} (> {tol}); "
                                "run with fast=False and report it")
 

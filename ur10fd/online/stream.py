@@ -9,7 +9,7 @@ from typing import Callable, Optional
 import numpy as np
 import torch
 
-from ur10fd.online.decision import NO_FAULT, SEVERAL, DecisionLogic
+from ur10fd.online.decision import DIAGNOSIS_FAILED, NO_FAULT, SEVERAL, DecisionLogic
 from ur10fd.online.sample import SampleDiagnoser
 
 
@@ -25,8 +25,8 @@ class Trace:
     features: np.ndarray  # (N, F) raw, feature units
     scaled: np.ndarray  # (N, F) in [0, 1]
     posteriors: np.ndarray  # (N, C)
-    predicted: np.ndarray  # (N,) argmax
-    decision: np.ndarray  # (N,) smoothed decision
+    predicted: np.ndarray  # (N,) argmax (DIAGNOSIS_FAILED where the posteriors are not finite)
+    decision: np.ndarray  # (N,) smoothed decision (DIAGNOSIS_FAILED where the posteriors are not finite)
     latency_ns: np.ndarray  # (N,) end-to-end per sample (source + diagnosis + decision)
     diagnosis_ns: np.ndarray  # (N,) pose in -> decision out
     wall_s: float = 0.0  # wall time of the whole loop (pacing included)
@@ -42,7 +42,9 @@ def run_stream(source, diag: SampleDiagnoser, decision: DecisionLogic, realtime:
 
     ``realtime``: each sample is processed no earlier than its time stamp on the wall clock (the
     loop sleeps until then). ``on_sample(k, trace)`` (e.g. a live view) is called after sample k,
-    outside the timed section.
+    outside the timed section. A sample whose posteriors are not finite is recorded as
+    :data:`~ur10fd.online.decision.DIAGNOSIS_FAILED` in ``predicted`` and ``decision`` (never as
+    a class) and the loop goes on; :func:`summarise` counts them (``diagnosis_failures``).
     """
     n, dof, F, C = source.n, source.dof, diag.n_features, diag.n_classes
     source.needs_nominal = diag.features.needs_nominal
@@ -53,7 +55,8 @@ def run_stream(source, diag: SampleDiagnoser, decision: DecisionLogic, realtime:
     decision.reset()
     clock = time.perf_counter_ns
     start = clock()
-    with torch.inference_mode():
+    # a model or input that overflows gives NaN posteriors: counted as diagnosis failures, not warned about
+    with torch.inference_mode(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         _loop(source, diag, decision, tr, realtime, on_sample, start)
     tr.wall_s = (clock() - start) / 1e9
     tr.compute_s = float(tr.latency_ns.sum()) / 1e9
@@ -77,6 +80,8 @@ def _loop(source, diag, decision, tr: Trace, realtime: bool, on_sample, start: i
         post, f, u = diag(pose, nominal)
         pred = int(post.argmax())
         d = decision.update(post, pred)
+        if d == DIAGNOSIS_FAILED:
+            pred = DIAGNOSIS_FAILED
         e = clock()
         tr.q_cmd_rad[k] = q_cmd
         tr.features[k] = f
@@ -103,11 +108,27 @@ def latency_stats(ns: np.ndarray) -> dict:
             "max_us": float(us.max()), "mean_us": float(us.mean())}
 
 
+def held_decision(decision: np.ndarray) -> np.ndarray:
+    """``decision`` with each diagnosis failure replaced by the last decision before it (no fault
+    before the first one): what :class:`DecisionLogic` continues from."""
+    decision = np.asarray(decision)
+    failed = decision == DIAGNOSIS_FAILED
+    if not failed.any():
+        return decision
+    idx = np.where(failed, 0, np.arange(decision.shape[0]))
+    np.maximum.accumulate(idx, out=idx)
+    held = decision[idx]
+    held[held == DIAGNOSIS_FAILED] = NO_FAULT  # failures before any decision
+    return held
+
+
 def alarm_events(decision: np.ndarray) -> np.ndarray:
     """Indices where the decision becomes a fault class it was not the sample before (an alarm
-    raised or switched to another joint)."""
+    raised or switched to another joint); a diagnosis failure is no alarm, and the decision after
+    it is compared with the one before it."""
+    decision = held_decision(decision)
     prev = np.concatenate(([NO_FAULT], decision[:-1]))
-    return np.nonzero((decision != NO_FAULT) & (decision != prev))[0]
+    return np.nonzero((decision > NO_FAULT) & (decision != prev))[0]
 
 
 def detection(t_s: np.ndarray, labels: np.ndarray, onset_s: float, target: int) -> dict:
@@ -117,7 +138,7 @@ def detection(t_s: np.ndarray, labels: np.ndarray, onset_s: float, target: int) 
     if not after.any():
         return {"detected": False, "delay_s": None, "settled_delay_s": None}
     idx = np.nonzero(after)[0]
-    hit = labels[idx] == target if target != SEVERAL else labels[idx] != NO_FAULT
+    hit = labels[idx] == target if target != SEVERAL else labels[idx] > NO_FAULT  # a failure is no detection
     if not hit.any():
         return {"detected": False, "delay_s": None, "settled_delay_s": None}
     first = idx[np.argmax(hit)]
@@ -133,10 +154,14 @@ def detection(t_s: np.ndarray, labels: np.ndarray, onset_s: float, target: int) 
 
 def summarise(tr: Trace, truth: Optional[np.ndarray], onset_s: float, sample_hz: float) -> dict:
     """``summary.json``: accuracy of ``predicted`` and ``decision``, detection delay after the
-    onset, false alarms before it, latency and real-time factor."""
+    onset, false alarms before it, latency and real-time factor, and ``diagnosis_failures`` (the
+    samples whose posteriors were not finite: wrong in every accuracy, never an alarm)."""
     n = tr.t_s.shape[0]
     duration = float(tr.t_s[-1] - tr.t_s[0]) + (1.0 / sample_hz if sample_hz else 0.0)
-    out: dict = {"n_samples": int(n), "duration_s": duration, "sample_hz": sample_hz, "onset_s": onset_s}
+    failed = np.nonzero(tr.decision == DIAGNOSIS_FAILED)[0]
+    out: dict = {"n_samples": int(n), "duration_s": duration, "sample_hz": sample_hz, "onset_s": onset_s,
+                 "diagnosis_failures": int(failed.size),
+                 "first_diagnosis_failure_t_s": float(tr.t_s[failed[0]]) if failed.size else None}
     if truth is not None:
         single = truth != SEVERAL
         acc = lambda lab: float((lab[single] == truth[single]).mean()) if single.any() else None  # noqa: E731
@@ -155,8 +180,8 @@ def summarise(tr: Trace, truth: Optional[np.ndarray], onset_s: float, sample_hz:
                 "pre_onset_s": pre_s,
                 "decision_events": pre_events,
                 "decision_events_per_min": pre_events / pre_s * 60 if pre_s > 0 else None,
-                "decision_sample_fraction": float((tr.decision[before] != NO_FAULT).mean()) if before.any() else None,
-                "predicted_sample_fraction": float((tr.predicted[before] != NO_FAULT).mean()) if before.any() else None,
+                "decision_sample_fraction": float((tr.decision[before] > NO_FAULT).mean()) if before.any() else None,
+                "predicted_sample_fraction": float((tr.predicted[before] > NO_FAULT).mean()) if before.any() else None,
             },
         })
         if target == 0:  # no fault at all: every alarm is a false one
