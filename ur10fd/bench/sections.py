@@ -118,32 +118,57 @@ def _model(seed: int = 0):
 # 2. On-the-fly batch generation and its share of a training step
 # --------------------------------------------------------------------------------------------
 def bench_generation(batch_size: int, repeats: int) -> dict:
-    from ur10fd.learn.data import OnTheFlyBatches
+    from ur10fd.config.schema import DataConfig
+    from ur10fd.learn.data import OnTheFlyBatches, epoch_chunks
+    from ur10fd.learn.tasks import get_task
     from ur10fd.sim.plant import Plant
 
     robot, traj, fault, _, _, scaler = _scenario()
-    source = OnTheFlyBatches(Plant(robot, fault, pose_dtype=torch.float32), traj, scaler, batch_size=batch_size,
-                             batches_per_epoch=1, seed=1)
+    bpe = DataConfig().batches_per_epoch  # a training job's default (data.batches_per_epoch)
+    task = get_task("fault_class")  # the trainer's targets come from its task
+
+    def source(**kw):  # as ur10fd.jobs.training builds it: float32 kinematics, its task, the default chunks
+        return OnTheFlyBatches(Plant(robot, fault, pose_dtype=torch.float32), traj, scaler, batch_size=batch_size,
+                               batches_per_epoch=bpe, seed=1, task=task, **kw)
+
+    chunked, unchunked = source(), source(chunk_batches=1)
     model = _model()
     opt = build_optimizer("adam", model.parameters(), lr=0.01)  # the trainer's own (fused) Adam
     loss_fn = torch.nn.CrossEntropyLoss()
-    X, y = source.draw(batch_size)
+    batches = list(chunked)  # one epoch of the generator's own batches to train on
 
-    def step():
-        opt.zero_grad(set_to_none=True)
-        loss = loss_fn(model(X), y)
-        loss.backward()
-        opt.step()
+    def epoch_of(src):  # what the trainer's loop asks of its source in one epoch
+        def run():
+            for _ in src:
+                pass
+        return run
 
-    t = paired({"draw": lambda: source.draw(batch_size), "step": step}, repeats, warmup=3)
-    shares = [d / (d + s) for d, s in zip(t["draw"], t["step"])]
-    out = {"batch_size": batch_size, "repeats": repeats,
-           "samples_per_s": batch_size / _median(t["draw"]),
-           "draw_ms": 1e3 * _median(t["draw"]), "step_ms": 1e3 * _median(t["step"]),
+    def epoch_of_steps():
+        for X, y in batches:
+            opt.zero_grad(set_to_none=True)
+            loss = loss_fn(model(X), y)
+            loss.backward()
+            opt.step()
+
+    t = paired({"draw": epoch_of(chunked), "step": epoch_of_steps, "unchunked": epoch_of(unchunked)},
+               repeats, warmup=2)
+    per = {k: [v / bpe for v in vs] for k, vs in t.items()}  # seconds per batch
+    shares = [d / (d + s) for d, s in zip(per["draw"], per["step"])]
+    shares_1 = [d / (d + s) for d, s in zip(per["unchunked"], per["step"])]
+    out = {"batch_size": batch_size, "repeats": repeats, "batches_per_epoch": bpe,
+           "chunk_batches": chunked.chunk_batches, "chunks": epoch_chunks(bpe, chunked.chunk_batches),
+           "samples_per_s": batch_size / _median(per["draw"]),
+           "draw_ms": 1e3 * _median(per["draw"]), "step_ms": 1e3 * _median(per["step"]),
            "share_of_step": _median(shares),
-           "note": "step = forward + backward + Adam step of the 6-13-13-7 bpnn on the drawn batch; "
-                   "share = draw / (draw + step), median of per-repeat shares"}
-    _say(f"generation: {out['samples_per_s'] / 1e3:.0f} k samples/s, {100 * out['share_of_step']:.1f} % of a step")
+           "unchunked_draw_ms": 1e3 * _median(per["unchunked"]), "unchunked_share_of_step": _median(shares_1),
+           "note": "draw = one epoch of iter(OnTheFlyBatches) as the trainer builds it "
+                   "(data.batches_per_epoch batches, fault_class targets, default chunks: one plant call "
+                   "per chunk, sliced into batches) / batches; step = forward + backward + Adam step of the "
+                   "6-13-13-7 bpnn, one epoch of the drawn batches / batches; share = draw / (draw + step), "
+                   "median of per-repeat shares; unchunked = the same source with chunk_batches=1 (one "
+                   "plant call per batch, as before chunking)"}
+    _say(f"generation: {out['samples_per_s'] / 1e3:.0f} k samples/s, {100 * out['share_of_step']:.1f} % of a step "
+         f"(chunks {out['chunks']}; one plant call per batch: {100 * out['unchunked_share_of_step']:.1f} %)")
     return out
 
 

@@ -156,28 +156,75 @@ class FixedBatches(BatchSource):
             yield self.X[sl], self.y[sl]
 
 
+#: The most samples :meth:`OnTheFlyBatches.__iter__` asks the plant for in one call (one chunk):
+#: 32 batches of 1024, a few MB of temporaries, and the size up to which ``Robot.fk`` runs unsliced.
+MAX_CHUNK_SAMPLES = 32768
+#: The default chunk, in samples: 16 batches of 1024. The per-call overhead is then a few percent
+#: of the arithmetic; the cost per sample is flat from about 8k to 24k samples a call and rises on
+#: either side (docs/performance.md).
+DEFAULT_CHUNK_SAMPLES = 16384
+
+
+def epoch_chunks(batches_per_epoch: int, chunk_batches: int) -> list[int]:
+    """How :class:`OnTheFlyBatches` splits an epoch into plant calls: the fewest chunks of at most
+    ``chunk_batches`` batches, as equal as they can be, larger first (20 batches at most 16 a
+    chunk -> [10, 10]; 21 -> [11, 10]). A chunk never spans an epoch boundary."""
+    k = -(-int(batches_per_epoch) // int(chunk_batches))
+    q, r = divmod(int(batches_per_epoch), k)
+    return [q + 1] * r + [q] * (k - r)
+
+
 class OnTheFlyBatches(BatchSource):
     """Fresh faulted poses every batch: :meth:`Plant.draw` (uniform classes, uniform continuous
     times on the trajectory), the features, then the fitted scaler. Give the plant
-    ``pose_dtype=torch.float32`` for the cheap generator (see :class:`Plant`)."""
+    ``pose_dtype=torch.float32`` for the cheap generator (see :class:`Plant`).
+
+    An epoch draws its ``batches_per_epoch`` batches in a few chunks (:func:`epoch_chunks`), each
+    one call of the plant on ``chunk_batches * batch_size`` samples, then sliced into batches: at
+    batch 1024 most of a plant call's cost is the fixed overhead of its torch operations, not
+    their arithmetic, and a chunk pays it once for many batches. The samples are
+    i.i.d. either way (every row is its own uniform class and time), so a batch of a chunk is
+    distributed exactly as a batch of its own. Chunks are aligned to epochs, so between epochs
+    the whole state is the generator's: :meth:`state_dict` there is an exact resume point (where
+    the trainer checkpoints). The batches depend on the seed, ``batch_size``,
+    ``batches_per_epoch`` and ``chunk_batches`` only. ``chunk_batches=None`` gives chunks of
+    :data:`DEFAULT_CHUNK_SAMPLES` samples (16 batches of 1024, 64 of 256, at least one batch); an
+    explicit value must keep a chunk within :data:`MAX_CHUNK_SAMPLES` samples (or be 1, whatever
+    the batch size). ``chunk_batches=1`` is one plant call per batch, as before chunking.
+    Everything runs in the caller's thread, on torch's intra-op threads as set by
+    ``torch.set_num_threads``: no background thread (see docs/performance.md for why).
+    """
 
     def __init__(self, plant: Plant, trajectory: Trajectory, scaler: MinMaxScaler, feature: str = "pose_rpy",
-                 batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0, task=None):
+                 batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0, task=None,
+                 chunk_batches: Optional[int] = None):
         self.plant, self.trajectory, self.scaler = plant, trajectory, scaler
         self.features = get_features(feature)
         self.batch_size = int(_checks.positive("batch_size", batch_size))
         self.batches_per_epoch = int(_checks.positive("batches_per_epoch", batches_per_epoch))
+        most = max(1, MAX_CHUNK_SAMPLES // self.batch_size)
+        if chunk_batches is None:
+            chunk_batches = max(1, DEFAULT_CHUNK_SAMPLES // self.batch_size)
+        else:
+            chunk_batches = int(_checks.positive("chunk_batches", chunk_batches))
+            if chunk_batches > most:
+                raise ValueError(f"chunk_batches must be <= {most} at batch_size={self.batch_size} (at most "
+                                 f"MAX_CHUNK_SAMPLES={MAX_CHUNK_SAMPLES} samples a chunk), got {chunk_batches}")
+        self.chunk_batches = chunk_batches
         self.n_features, self.n_classes = self.features.dim, plant.dof + 1
         self.task = task
         self._g = torch.Generator().manual_seed(int(seed))
 
     def draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
         """n fresh samples: (scaled features float32 (n, F), targets: the task's, or the class
-        labels int64 (n,) without one)."""
+        labels int64 (n,) without one); one plant call on the source's generator."""
         s = self.plant.draw(self.trajectory, n, self._g)
         X = self.features.compute(s.q_cmd_rad, s.pose, self.plant.robot)
         return self.scaler(X).to(torch.float32), (s.label if self.task is None else self.task.targets(s.mask))
 
-    def __iter__(self):
-        for _ in range(self.batches_per_epoch):
-            yield self.draw(self.batch_size)
+    def __iter__(self) -> Iterator[tuple[torch.Tensor, torch.Tensor]]:
+        B = self.batch_size
+        for k in epoch_chunks(self.batches_per_epoch, self.chunk_batches):
+            X, y = self.draw(k * B)
+            for i in range(0, k * B, B):  # contiguous row slices (views of the chunk)
+                yield X[i:i + B], y[i:i + B]
