@@ -92,7 +92,9 @@ CASES = [(g, o) for g in ("robot", "trajectory", "fault", "measurement", "featur
 
 @pytest.mark.parametrize("group, option", CASES, ids=[f"{g}={o}" for g, o in CASES])
 def test_every_option_composes_and_builds(group, option):
-    extra = SEVEN if (group, option) == ("robot", "iiwa14") else []
+    extra = {("robot", "iiwa14"): SEVEN,
+             ("trajectory", "file"): [f"trajectory.path={Path(__file__).parent / 'data' / 'motions' / 'study_path.csv'}"],
+             }.get((group, option), [])
     cfg = compose_config("train", [f"{group}={option}", *extra])
     validate(cfg)  # builds every component of the composed config
     if group == "robot":

@@ -49,7 +49,7 @@ def test_bad_sample_rate(hz):
 
 
 def test_unknown_trajectory_kind():
-    with pytest.raises(ValueError, match="unknown trajectory kind 'zigzag'; allowed: linear"):
+    with pytest.raises(ValueError, match="unknown trajectory kind 'zigzag'; allowed: file, linear, random, waypoints"):
         make_trajectory("zigzag")
 
 

@@ -2,8 +2,8 @@
 
 A trajectory kind is a registered class with ``duration_s`` and ``q_rad(t_s)``, the commanded joint
 angles at any times (so an on-the-fly generator can draw fresh sample times), and ``sample(hz)``
-for the study's uniformly sampled path. Multi-segment, spline and random workspace motions are
-further registered kinds.
+for the study's uniformly sampled path. Further kinds (``random``, ``waypoints``, ``file``) live in
+:mod:`ur10fd.sim.motions`, imported at the end of this module so that they register with it.
 """
 
 from __future__ import annotations
@@ -86,3 +86,9 @@ class Linear(Trajectory):
 def make_trajectory(kind: str = "linear", **params) -> Trajectory:
     """A registered trajectory kind by name with its parameters (one-line ``ValueError`` otherwise)."""
     return TRAJECTORIES.build(kind, **params)
+
+
+# The further kinds register themselves in TRAJECTORIES (an import for its effect, after every
+# name above exists: ur10fd.sim.motions imports them).
+import ur10fd.sim.motions  # noqa: E402,F401
+import ur10fd.sim.recorded  # noqa: E402,F401
