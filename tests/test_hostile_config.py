@@ -79,7 +79,7 @@ def test_no_accepted_job_exceeds_the_memory_budget(freq, duration):
     (["disturbance.amplitude_deg=0.1", "disturbance.freq_hz=1e6"], "below the Nyquist rate freq / 2 = 100 Hz"),
     (["onset_s=7"], "onset_s=7 is not allowed: must be inside the scenario"),
     (["seed=1180591620717411303424"], "seed=1180591620717411303424 is not allowed"),
-    (["model=mlp", "model.hidden=[20000,20000]"], "narrow the model or raise memory_budget_gb"),
+    (["model=mlp", "model.hidden=[20000,20000]"], "model.hidden=[20000, 20000]: a layer of 20000 units, over MAX_WIDTH"),
 ])
 def test_meaningless_or_oversized_settings_are_refused(args, message):
     with pytest.raises(ValueError) as err:

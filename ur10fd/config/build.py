@@ -106,14 +106,6 @@ def check_memory(cfg, sc: Scenario, classes: int, what: str, extra_bytes: float 
                          "memory_budget_gb")
 
 
-def model_bytes(cfg, n_features: int, n_outputs: int) -> float:
-    """A bound on a fully connected model's training memory (weights, gradients, two Adam moments),
-    from its widths alone, before it is built."""
-    hidden = list(cfg.model.get("hidden") or [])
-    widths = [n_features, *[int(h) for h in hidden], n_outputs]
-    params = sum((a + 1) * b for a, b in zip(widths[:-1], widths[1:]))
-    return 4 * 8 * params
-
 
 @dataclass
 class Learner:
@@ -130,16 +122,16 @@ class Learner:
 
 
 def build_learner(cfg: DictConfig, sc: Scenario) -> Learner:
-    """The task, the model (its size checked against the memory budget first), the optimiser and
-    the schedule."""
+    """The task, the model (its size checked first, the bounds a checkpoint is loaded with), the
+    optimiser and the schedule."""
+    from ur10fd.learn.models import check_widths
     from ur10fd.learn.optim import build_scheduler
 
     task: Task = build("task", cfg.task)
     n_outputs = task.n_outputs(sc.robot.dof)
-    need, budget = model_bytes(cfg, sc.features.dim, n_outputs), memory_budget_bytes(cfg)
-    if need > budget:
-        raise ValueError(f"model.hidden={list(cfg.model.get('hidden'))} needs about {need / 2 ** 30:.3g} GB to train, over "
-                         f"memory_budget_gb={budget / 2 ** 30:.3g}: narrow the model or raise memory_budget_gb")
+    if cfg.model.get("hidden") is not None:  # a fully connected net: its size is known before it is built
+        hidden = [int(h) for h in cfg.model.hidden]
+        check_widths([sc.features.dim, *hidden, n_outputs], f"model.hidden={hidden}")
     model = build("model", cfg.model, sc.features.dim, n_outputs)
     optimizer = build("optim", cfg.optim, model.parameters())
     scheduler = build_scheduler(cfg.optim.schedule, optimizer, cfg.trainer.max_epochs, cfg.optim.min_lr_ratio)

@@ -10,7 +10,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
-from ur10fd.config.build import build_robot, build_scenario, upgrade_config
+from ur10fd.config.build import build_robot, build_scenario, check_memory, upgrade_config
 from ur10fd.config.components import SCENARIO_GROUPS, build
 from ur10fd.config.compose import compose_config
 from ur10fd.config.schema import TrainConfig, check_keys, to_plain
@@ -22,7 +22,7 @@ from ur10fd.learn.data import plant_dataset, stratified_split
 from ur10fd.learn.metrics import roc_curves
 
 #: Scenario keys that are not inside a component group.
-SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed")
+SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed", "memory_budget_gb")
 
 
 def _is_scenario_key(key: str) -> bool:
@@ -73,6 +73,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     scen = scenario_config(cfg, diag, overrides)
     check_keys(scen)
     sc = build_scenario(scen)
+    check_memory(scen, sc, sc.robot.dof + 1, "the evaluation data set")
     robot = sc.robot
     check_servable(diag, scen, robot)
     ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, sc.features.name, seed=scen.seed)

@@ -26,7 +26,7 @@ def build_source(cfg, sc: Scenario):
         rec = read_log(cfg.log, cfg.recording, dof=robot.dof)
         truth = _joints(cfg.joint) if cfg.recording.labelled else None
         src = PoseLogSource(rec, robot, truth, cfg.onset_s)
-        hz = rec.sample_hz
+        hz = 1.0 / rec.period_s  # the median period: a gap does not drag the rate down
         return src, (cfg.onset_s if cfg.recording.labelled else None), hz
     return ScenarioSource(sc.plant(), sc.trajectory, sc.sample_hz, _joints(cfg.joint)), cfg.onset_s, sc.sample_hz
 
@@ -76,13 +76,14 @@ def run_monitor(cfg, out_dir: Path) -> dict:
                     "log": cfg.log, "fast_path": diag.fast, "realtime": bool(cfg.realtime),
                     "decision_params": params.__dict__, "class_names": trace.class_names,
                     "posterior_mean": _posterior_mean(trace)})
+    gaps = _flag_gaps(summary, source, onset) if cfg.log else []
     write_trace_csv(out_dir / "trace.csv", trace)
     if cfg.scopes:
         from ur10fd.io import plots
 
         what = f"log {Path(cfg.log).name}" if cfg.log else (f"joint {cfg.joint}, {cfg.fault_deg} deg, onset {cfg.onset_s} s, "
                                                            f"{cfg.freq:g} Hz")
-        plots.save(scopes_figure(trace, onset, f"ur10fd.monitor: {what}"), out_dir / "scopes.png")
+        plots.save(scopes_figure(trace, onset, f"ur10fd.monitor: {what}", gaps), out_dir / "scopes.png")
     write_json(out_dir / "summary.json", summary)
     if live is not None:
         live.plt.ioff()
@@ -92,6 +93,21 @@ def run_monitor(cfg, out_dir: Path) -> dict:
                          f"the first at t = {summary['first_diagnosis_failure_t_s']:.4g} s): the model or its input "
                          f"overflows; trace.csv and summary.json are in {out_dir}")
     return summary
+
+
+def _flag_gaps(summary: dict, source: PoseLogSource, onset) -> list[tuple[float, float]]:
+    """Record the log's gaps in ``summary`` (times from the first sample) and mark a detection
+    delay that spans one; returns the gaps as (start, end) for the scopes."""
+    rec, t0 = source.log, float(source.log.t_s[0])
+    gaps = [(g.t_before_s - t0, g.t_after_s - t0) for g in rec.gaps]
+    summary["gaps"] = [{"index": g.index, "t_before_s": a, "t_after_s": b, "length_s": g.length_s}
+                       for g, (a, b) in zip(rec.gaps, gaps)]
+    for key in ("detection_predicted", "detection_decision"):
+        det = summary.get(key)
+        if det and det.get("detected") and onset is not None:
+            g = rec.gap_spanning(onset, onset + det["delay_s"], relative=True)
+            det["spans_gap"] = None if g is None else {"t_before_s": g.t_before_s - t0, "length_s": g.length_s}
+    return gaps
 
 
 def _posterior_mean(trace) -> list | None:
@@ -108,7 +124,12 @@ def closing_line(s: dict, out_dir: Path) -> str:
         parts.append(f"accuracy predicted {100 * s['accuracy_predicted']:.2f} %, decision {100 * s['accuracy_decision']:.2f} %")
     det = s.get("detection_decision")
     if det:
-        parts.append(f"detection delay {det['delay_s'] * 1e3:.1f} ms" if det["detected"] else "fault not detected")
+        gap = det.get("spans_gap")
+        parts.append((f"detection delay {det['delay_s'] * 1e3:.1f} ms"
+                      + (f" (spans a {gap['length_s']:.3g} s gap in the log)" if gap else ""))
+                     if det["detected"] else "fault not detected")
+    if s.get("gaps"):
+        parts.append(f"{len(s['gaps'])} gap(s) in the log's time stamps")
     fa = s.get("false_alarms")
     if fa is not None:
         parts.append(f"{fa['decision_events']} false alarm(s)")

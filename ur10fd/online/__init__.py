@@ -40,7 +40,7 @@ from ur10fd.online.stream import (
 )
 from ur10fd.online.views import LiveView, read_trace_csv, scopes_figure, write_trace_csv
 
-__all__ = ["NO_FAULT", "SEVERAL", "SMOOTHINGS", "DecisionLogic", "DecisionParams", "SampleDiagnoser",
+__all__ = ["DIAGNOSIS_FAILED", "NO_FAULT", "SEVERAL", "SMOOTHINGS", "DecisionLogic", "DecisionParams", "SampleDiagnoser",
            "SampleKinematics", "PoseLogSource", "ScenarioSource", "truth_labels", "Trace", "alarm_events",
            "detection", "latency_stats", "run_stream", "summarise", "LiveView", "read_trace_csv",
            "scopes_figure", "write_trace_csv"]

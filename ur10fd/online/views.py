@@ -35,7 +35,7 @@ def read_trace_csv(path: Path) -> dict:
             "predicted": body[:, 1 + C].astype(np.int64), "decision": body[:, 2 + C].astype(np.int64)}
 
 
-def scopes_figure(tr: Trace, onset_s: Optional[float], title: str = ""):
+def scopes_figure(tr: Trace, onset_s: Optional[float], title: str = "", gaps=()):
     """The study's three scopes (Figs. 8-10): joint angles, normalised features, posteriors, over
     time, with the onset marked and the decision drawn under the posteriors."""
     from ur10fd.io import plots  # Agg backend
@@ -63,12 +63,16 @@ def scopes_figure(tr: Trace, onset_s: Optional[float], title: str = ""):
     ad = a2.twinx()
     ad.step(t, tr.decision, where="post", color="k", lw=0.8, ls="--", label="decision")
     ad.set_ylabel("decision (- -)")
-    ad.set_ylim(-0.5, tr.posteriors.shape[1] - 0.5)
+    ad.set_ylim(-2.5, tr.posteriors.shape[1] - 0.5)  # -2: a diagnosis failure (non-finite posteriors)
     if onset_s is not None and t[0] <= onset_s <= t[-1]:
         for ax in axes:
             ax.axvline(onset_s, color="r", lw=1.0, ls=":")
         a2.annotate(f" onset {onset_s:g} s", (onset_s, 0.7), xycoords=("data", "axes fraction"), color="r",
                     fontsize=8, ha="left", va="center")
+    for a, b in gaps:  # a log's time without samples: nothing was diagnosed there
+        for ax in axes:
+            ax.axvspan(a, b, color="0.85", zorder=0)
+        a2.annotate(f" gap {b - a:.3g} s", (a, 0.9), xycoords=("data", "axes fraction"), fontsize=8, color="0.4")
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
