@@ -20,3 +20,12 @@ def test_readme_names_every_entry_point():
                 "python -m ur10fd.export", "python -m ur10fd.report", "python -m ur10fd.bench", "make reproduce",
                 "make test", "make train"):
         assert cmd in readme, cmd
+
+
+def test_readme_test_table_is_what_pytest_collects():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "test_inventory.py"), "--check"], capture_output=True,
+                       text=True, cwd=REPO)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -1,3 +1,5 @@
+"""Kinematics: the committed URDFs are generated from their DH tables, and their FK equals the closed-form DH product."""
+
 import math
 import subprocess
 import sys

@@ -495,6 +495,9 @@ def preflight(prog: str, args: list[str], config_name: str, check: Callable[[Dic
     except ValueError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:  # Ctrl-C while the overrides are checked: nothing has started
+        print(f"{prog}: interrupted by SIGINT before the job started", file=sys.stderr)
+        sys.exit(130)
 
 
 def _values(ov) -> list:
