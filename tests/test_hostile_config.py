@@ -87,11 +87,22 @@ def test_meaningless_or_oversized_settings_are_refused(args, message):
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("key", ["freq", "fault_deg", "disturbance.freq_hz", "trajectory.duration_s", "optim.lr",
-                                 "trainer.max_epochs"])
+@pytest.mark.parametrize("key", ["freq", "fault_deg", "trajectory.duration_s", "optim.lr", "trainer.max_epochs",
+                                 "trainer.threads"])
 @pytest.mark.parametrize("value", ["1e308", "nan", "1180591620717411303424"])
 def test_extreme_numbers_are_refused_in_one_line(key, value):
-    assert _one_line_or_accepted([f"{key}={value}"], validate) in ("refused", "accepted")
+    assert _one_line_or_accepted([f"{key}={value}"], validate) == "refused"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["~freq"], "~freq is not allowed"),
+    (["robot=ur5,ur3"], "is a sweep: run it with -m"),
+    (["-m", "freq=interval(50,800)"], "ur10fd checks sweeps of listed values"),
+])
+def test_override_syntax_errors_are_one_line(args, message):
+    with pytest.raises(ValueError) as err:
+        check_overrides(args, "train", validate)
+    assert message in str(err.value) and "\n" not in str(err.value)
 
 
 def test_a_disturbance_is_a_fault_even_without_an_offset():

@@ -55,8 +55,9 @@ def build_scenario(cfg: DictConfig) -> Scenario:
     robot = build_robot(cfg.robot)
     traj = build("trajectory", cfg.trajectory, robot=robot)
     if traj.dof != robot.dof:
-        raise ValueError(f"trajectory has {traj.dof} joints but robot {robot.name!r} ({cfg.robot.urdf}) has {robot.dof}: "
-                         f"give trajectory.start_deg and end_deg {robot.dof} values each")
+        raise ValueError(f"trajectory has {traj.dof} joints but robot {cfg.robot.urdf!r} has {robot.dof}: give "
+                         f"trajectory.start_deg and end_deg {robot.dof} values each, or a motion made for the arm "
+                         "(trajectory=random)")
     sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
                   build("features", cfg.features), float(cfg.freq))
     check_meaningful(sc)
@@ -169,3 +170,40 @@ def upgrade_config(config: dict) -> dict:
     c["features"] = {"name": feature_name(config)}
     c["task"] = {"name": c.get("task") if isinstance(c.get("task"), str) else "fault_class"}
     return c
+
+
+#: The study's knobs and the field of the ``offset`` fault each one feeds.
+FAULT_KNOBS = {"fault_deg": "offset_deg", "disturbance.amplitude_deg": "amplitude_deg",
+               "disturbance.freq_hz": "disturbance_hz", "onset_s": "onset_s"}
+
+
+def sync_fault_knobs(cfg: DictConfig, given: tuple[str, ...] = ()) -> None:
+    """Make the top-level knobs say what the fault does. The fault node is the truth (a user may
+    set ``fault.offset_deg`` directly, or a checkpoint's config may have): each knob is set to its
+    fault field, so metrics, tables and closing lines report the fault that ran. A knob in
+    ``given`` (the user typed it) that does not reach the fault is refused in one line."""
+    if cfg.fault.get("name") != "offset":
+        return
+    for knob, field in FAULT_KNOBS.items():
+        actual = cfg.fault[field]
+        if float(OmegaConf.select(cfg, knob)) == float(actual):
+            continue
+        if knob in given:
+            raise ValueError(f"{knob}={OmegaConf.select(cfg, knob)} does not reach the fault: its fault sets "
+                             f"fault.{field}={actual} directly; give fault.{field}= instead")
+        OmegaConf.update(cfg, knob, actual, merge=False)
+
+
+def absolute_paths(cfg: DictConfig) -> None:
+    """File paths of a config (``robot.urdf`` when it names a file, ``trajectory.path``) made
+    absolute, so a checkpoint still finds them from another working folder."""
+    from pathlib import Path
+
+    from ur10fd.sim.robot import shipped_robots
+
+    urdf = cfg.robot.get("urdf")
+    if urdf and urdf not in shipped_robots() and Path(urdf).is_file():
+        cfg.robot.urdf = str(Path(urdf).resolve())
+    path = cfg.trajectory.get("path")
+    if path and Path(path).is_file():
+        cfg.trajectory.path = str(Path(path).resolve())

@@ -171,8 +171,3 @@ def _refuse(group: str, name: str, kwargs: dict):
 def _prefixed(group: str, name: str, msg: str, kwargs: dict) -> str:
     head = msg.split(" ", 1)[0].rstrip(":,=")
     return f"{group}.{msg}" if head in kwargs else f"{group}={name}: {msg}"
-
-
-def instance_names(group: str) -> list[str]:
-    return GROUPS[group].items().names()
-

@@ -108,5 +108,5 @@ def validate(cfg: DictConfig | dict) -> None:
     DecisionParams.from_config(c.decision)
     if c.live_every < 1:
         _fail("live_every", c.live_every, "an integer >= 1")
-    if c.threads < 0:
-        _fail("threads", c.threads, "an integer >= 0 (0: torch's default)")
+    if not 0 <= c.threads <= 1024:
+        _fail("threads", c.threads, "an integer in 0..1024 (0: torch's default)")

@@ -501,7 +501,13 @@ def preflight(prog: str, args: list[str], config_name: str, check: Callable[[Dic
 
 
 def _values(ov) -> list:
-    return list(ov.sweep_iterator()) if ov.is_sweep_override() else [ov.value()]
+    from hydra.errors import HydraException
+
+    try:
+        return list(ov.sweep_iterator()) if ov.is_sweep_override() else [ov.value()]
+    except HydraException as exc:  # e.g. interval(50,800): a sweeper's search space, not a list of values
+        raise ValueError(f"{ov.input_line}: {str(exc).splitlines()[0]} (ur10fd checks sweeps of listed values: "
+                         "freq=50,200,800)") from None
 
 
 def _text(key: str, value) -> str:
@@ -521,13 +527,20 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
 
     root = conf_dir()
     groups = {p.name: sorted(f.stem for f in p.glob("*.yaml")) for p in root.iterdir() if p.is_dir()}
-    texts = [a for a in args if not a.startswith("-") and "=" in a]
+    texts = [a for a in args if not a.startswith("-") and ("=" in a or a.startswith("~"))]
     try:
         parsed = OverridesParser.create().parse_overrides(texts)
     except HydraException as exc:
         raise ValueError(str(exc).splitlines()[0]) from None
     launchers = sorted({f.stem for f in (root / "hydra" / "launcher").glob("*.yaml")}
                        | {"basic", "joblib", "submitit_local", "submitit_slurm"})
+    multirun = any(a in ("-m", "--multirun") for a in args)
+    for ov in parsed:
+        if ov.is_delete():
+            raise ValueError(f"{ov.input_line} is not allowed: the config has a fixed set of keys (set {ov.key_or_group}=... "
+                             "to change a value)")
+        if ov.is_sweep_override() and not multirun and not ov.key_or_group.startswith("hydra"):
+            raise ValueError(f"{ov.input_line} is a sweep: run it with -m (python -m ur10fd.<entry> -m {ov.input_line})")
     group_ovs, key_ovs = [], []
     for ov in parsed:
         key = ov.key_or_group

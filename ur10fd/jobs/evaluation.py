@@ -10,7 +10,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
-from ur10fd.config.build import build_robot, build_scenario, check_memory, upgrade_config
+from ur10fd.config.build import FAULT_KNOBS, build_robot, build_scenario, check_memory, sync_fault_knobs, upgrade_config
 from ur10fd.config.components import SCENARIO_GROUPS, build
 from ur10fd.config.compose import compose_config
 from ur10fd.config.schema import TrainConfig, check_keys, to_plain
@@ -22,7 +22,11 @@ from ur10fd.learn.data import plant_dataset, stratified_split
 from ur10fd.learn.metrics import roc_curves
 
 #: Scenario keys that are not inside a component group.
-SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed", "memory_budget_gb")
+SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed")
+
+
+def _scenario_keys(overrides: Sequence[str]) -> set:
+    return {k for k in (o.split("=", 1)[0].lstrip("+~") for o in overrides) if _is_scenario_key(k)}
 
 
 def _is_scenario_key(key: str) -> bool:
@@ -42,7 +46,10 @@ def scenario_config(eval_cfg: DictConfig, diag, overrides: Sequence[str]) -> Dic
     for key in sorted((k for k in keys if _is_scenario_key(k)), key=lambda k: "." in k):  # groups first
         OmegaConf.update(base, key, OmegaConf.select(OmegaConf.create(ev), key), merge=False)
     base.resume = None  # the run it came from may have resumed from a file that has moved since
-    return OmegaConf.merge(OmegaConf.structured(TrainConfig), base)
+    base.memory_budget_gb = eval_cfg.memory_budget_gb  # this command's budget, not the training run's
+    scen = OmegaConf.merge(OmegaConf.structured(TrainConfig), base)
+    sync_fault_knobs(scen, given=tuple(k for k in keys if k in FAULT_KNOBS))
+    return scen
 
 
 def check_servable(diag, scen: DictConfig, robot) -> None:
@@ -53,8 +60,9 @@ def check_servable(diag, scen: DictConfig, robot) -> None:
     if robot.dof + 1 != len(diag.class_names) or robot.dof != diag.robot_dof:
         raise ValueError(f"robot={scen.robot.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
     trained = build_robot(upgrade_config(diag.config)["robot"] if diag.config else {"urdf": "ur10"})
-    q0 = torch.zeros(1, robot.dof, dtype=torch.float64)
-    if trained.joint_names != robot.joint_names or not torch.allclose(trained.fk(q0), robot.fk(q0)):
+    # the same arm: the same joints and the same poses at a spread of configurations
+    q = torch.rand(16, robot.dof, generator=torch.Generator().manual_seed(0), dtype=torch.float64) * 4 - 2
+    if trained.joint_names != robot.joint_names or not torch.allclose(trained.fk(q), robot.fk(q), atol=1e-6):
         raise ValueError(f"robot.urdf={scen.robot.urdf} is another robot than the one {diag.source} was trained on "
                          f"({trained.urdf_path})")
 
@@ -70,6 +78,12 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_flush_denormal(True)
     diag = load_diagnoser(cfg.checkpoint, cfg.which)
+    if cfg.which == "last" and diag.kind != "checkpoint":
+        raise ValueError(f"which=last needs a ur10fd last.pt checkpoint: {diag.source} is an exported network with one set of weights")
+    changed = sorted({o.split("=", 1)[0].lstrip("+~") for o in overrides} & _scenario_keys(overrides))
+    if cfg.split == "test" and changed:
+        raise ValueError(f"split=test is the training run's own test split; with {', '.join(changed)} changed it is "
+                         "another scenario, not held-out data: use split=all")
     scen = scenario_config(cfg, diag, overrides)
     check_keys(scen)
     sc = build_scenario(scen)

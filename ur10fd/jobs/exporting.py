@@ -47,7 +47,22 @@ def validate_export(cfg) -> None:
 
 def run_export(cfg, out_dir: Path) -> dict:
     validate_export(cfg)
-    return export(cfg.checkpoint, Path(cfg.out_dir) if cfg.out_dir else out_dir, cfg.opset, cfg.check)
+    target = Path(cfg.out_dir) if cfg.out_dir else Path(out_dir)
+    if cfg.out_dir:
+        _check_out_dir(target, bool(cfg.overwrite))
+    try:
+        return export(cfg.checkpoint, target, cfg.opset, cfg.check)
+    except OSError as exc:
+        raise ValueError(f"out_dir={str(target)!r}: cannot write there ({exc.strerror or type(exc).__name__})") from None
+
+
+def _check_out_dir(target: Path, overwrite: bool) -> None:
+    """``out_dir=``: never a training run's folder, never an earlier export without overwrite=true."""
+    if (target / "checkpoints").is_dir() or (target / "metrics.json").is_file():
+        raise ValueError(f"out_dir={str(target)!r} is not allowed: it holds a training or evaluation run; "
+                         "export into a folder of its own")
+    if (target / "export.json").is_file() and not overwrite:
+        raise ValueError(f"out_dir={str(target)!r} holds an earlier export; set overwrite=true to replace it")
 
 
 def closing_line(info: dict, out_dir: Path) -> str:

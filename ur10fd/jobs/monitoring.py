@@ -60,6 +60,9 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     if robot.dof != diagnoser.robot_dof:
         raise ValueError(f"robot.urdf={cfg.robot.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was trained "
                          f"for {diagnoser.robot_dof}")
+    from ur10fd.jobs.evaluation import check_servable
+
+    check_servable(diagnoser, cfg, robot)  # the model's features and arm, or one line
     diag = SampleDiagnoser(diagnoser, fast=cfg.fast, robot=robot)
     source, onset, hz = build_source(cfg, sc)
     params = DecisionParams.from_config(cfg.decision)

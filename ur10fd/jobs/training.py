@@ -24,7 +24,14 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
-from ur10fd.config.build import as_config, build_learner, build_scenario, upgrade_config
+from ur10fd.config.build import (
+    absolute_paths,
+    as_config,
+    build_learner,
+    build_scenario,
+    sync_fault_knobs,
+    upgrade_config,
+)
 from ur10fd.config.schema import TrainConfig, to_plain, validate
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
@@ -86,7 +93,11 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     """Run one training job; returns the content of ``metrics.json``."""
     validate(cfg)
     cfg, ckpt = resolve_resume(cfg, overrides)
-    validate(cfg)
+    if ckpt is not None:
+        validate(cfg)  # the checkpoint's config with the new trainer.* values
+    else:
+        absolute_paths(cfg)
+    sync_fault_knobs(cfg)
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

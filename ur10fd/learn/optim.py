@@ -18,7 +18,8 @@ OPTIMIZERS: Registry = Registry("optimizer")
 
 
 def _check_rates(lr: float, weight_decay: float = 0.0, momentum: float = 0.0) -> None:
-    _checks.positive("lr", lr)
+    if not 0 < _checks.positive("lr", lr) <= 100:
+        raise ValueError(f"lr must be in (0, 100], got {lr!r}")
     _checks.non_negative("weight_decay", weight_decay)
     if not 0 <= _checks.finite("momentum", momentum) < 1:
         raise ValueError(f"momentum must be in [0, 1), got {momentum!r}")

@@ -5,6 +5,7 @@ with best-weights restore, exact resume."""
 from __future__ import annotations
 
 import copy
+import math
 import logging
 import sys
 import time
@@ -146,6 +147,9 @@ class Trainer:
                 self.progress.update(self.epoch, train_loss, val_loss, val_acc)
             if self.on_epoch is not None:
                 self.on_epoch(record)
+            if not (math.isfinite(train_loss) and math.isfinite(val_loss)):
+                raise ValueError(f"training diverged at epoch {self.epoch} (training loss {train_loss}, validation "
+                                 f"loss {val_loss}): lower optim.lr")
         if self.progress is not None:
             self.progress.close()
 
