@@ -11,6 +11,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd.config.components import build, node_fields
+from ur10fd.io.checkpoint import feature_name
 from ur10fd.learn.features import FeatureKind
 from ur10fd.learn.tasks import Task
 from ur10fd.sim.faults import Fault
@@ -139,11 +140,6 @@ def build_learner(cfg: DictConfig, sc: Scenario) -> Learner:
     return Learner(task, model, cfg.model.name, node_fields("model", cfg.model), n_outputs, optimizer, scheduler)
 
 
-def feature_name(config: Optional[dict]) -> str:
-    """The feature kind a (plain) training config names (a string before the feature groups)."""
-    f = (config or {}).get("features", "pose_rpy")
-    return f["name"] if isinstance(f, dict) else str(f)
-
 
 def as_config(plain: dict, schema: type) -> DictConfig:
     """A plain config dict (a checkpoint's) typed by ``schema`` where it has keys."""
@@ -167,7 +163,7 @@ def upgrade_config(config: dict) -> dict:
                   "disturbance_hz": "${disturbance.freq_hz}", "onset_s": "${onset_s}"}
     c.setdefault("onset_s", 0.0)
     c["measurement"] = {"name": "exact"}
-    c["features"] = {"name": feature_name(config)}
+    c["features"] = {"name": str(feature_name(config))}
     c["task"] = {"name": c.get("task") if isinstance(c.get("task"), str) else "fault_class"}
     return c
 

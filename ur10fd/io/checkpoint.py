@@ -347,8 +347,7 @@ def _check_config(ckpt: dict, where: str) -> None:
         if model["name"] != spec["name"] or any(fields.get(k) != v for k, v in spec["kwargs"].items()):
             raise ValueError(f"{where}: its config's model ({model['name']}, {fields}) is not the model it stores "
                              f"({spec['name']}, {spec['kwargs']})"[:400])
-    feature = cfg.get("features", "pose_rpy")
-    name = feature.get("name") if isinstance(feature, dict) else feature
+    name = feature_name(cfg)
     if isinstance(name, str):
         from ur10fd.learn.features import FEATURES
 
@@ -433,8 +432,7 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
     ckpt = load(path, sha256=expected)
     where = f"checkpoint {str(path)!r}"
     model, scaler = rebuild_model(ckpt, which, where)
-    feature = ckpt["config"].get("features", "pose_rpy")  # a string before the feature groups
-    feature = feature.get("name") if isinstance(feature, dict) else feature
+    feature = feature_name(ckpt["config"])
     if not isinstance(feature, str):
         raise ValueError(f"{where}: its config's features must name a feature kind, got {feature!r}"[:300])
     robot = ckpt.get("robot") or {}
@@ -443,3 +441,11 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
         raise ValueError(f"{where}: robot.dof must be an integer >= 1, got {dof!r}"[:300])
     return Diagnoser(model, scaler, feature, list(ckpt["class_names"]), ckpt["config"], str(path), "checkpoint",
                      dof, ckpt.get("config_unresolved"))
+
+
+def feature_name(config: Optional[dict]):
+    """The feature kind a (plain) training config names: ``features.name``, or the plain string
+    of a config from before the feature groups (anything else is returned as is, for the caller
+    to refuse)."""
+    f = (config or {}).get("features", "pose_rpy")
+    return f.get("name") if isinstance(f, dict) else f
