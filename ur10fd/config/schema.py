@@ -52,6 +52,7 @@ class DataConfig:
     batch_size: Optional[int] = 256  # null: full batch
     n_batches: Optional[int] = None  # fixed source: cut each epoch into this many batches (overrides batch_size)
     batches_per_epoch: int = 20  # on_the_fly only
+    fresh_motions: bool = False  # on_the_fly with trajectory=random: a new motion per chunk (validation / test: the configured one)
 
 
 @dataclass
@@ -203,6 +204,9 @@ def validate(cfg: DictConfig | dict) -> None:
             raise ValueError(f"resume={c.resume!r} is not allowed: must be an existing checkpoint file (…/checkpoints/last.pt)")
         return  # the run continues with its checkpoint's config, checked when it is loaded
     sc = build_scenario(c)
+    if c.data.fresh_motions and (c.data.source != "on_the_fly" or not hasattr(sc.trajectory, "resample")):
+        raise ValueError("data.fresh_motions=true is not allowed here: it needs data.source=on_the_fly and a trajectory "
+                         "kind that makes new motions (trajectory=random)")
     if sc.fault.is_null:
         raise ValueError(f"fault_deg={c.fault_deg} is not allowed for training: with no offset and no disturbance every "
                          "fault class is the healthy motion; give the fault a nonzero size")

@@ -183,7 +183,8 @@ def _batch_source(cfg: DictConfig, sc, scaler: MinMaxScaler, U_train, Y_train, l
     if cfg.data.source == "fixed":
         return FixedBatches(U_train, Y_train, learner.n_outputs, batch_size=batch_size, seed=cfg.seed + 1)
     return OnTheFlyBatches(sc.plant(torch.float32), sc.trajectory, scaler, sc.features.name, batch_size or 1024,
-                           cfg.data.batches_per_epoch, seed=cfg.seed + 1, task=learner.task)
+                           cfg.data.batches_per_epoch, seed=cfg.seed + 1, task=learner.task,
+                           fresh_motions=cfg.data.fresh_motions)
 
 
 class _Checkpoints:

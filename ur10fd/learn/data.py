@@ -197,8 +197,12 @@ class OnTheFlyBatches(BatchSource):
 
     def __init__(self, plant: Plant, trajectory: Trajectory, scaler: MinMaxScaler, feature: str = "pose_rpy",
                  batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0, task=None,
-                 chunk_batches: Optional[int] = None):
+                 chunk_batches: Optional[int] = None, fresh_motions: bool = False):
         self.plant, self.trajectory, self.scaler = plant, trajectory, scaler
+        if fresh_motions and not hasattr(trajectory, "resample"):
+            raise ValueError(f"data.fresh_motions=true needs a trajectory kind that makes new motions (random); "
+                             f"{type(trajectory).__name__} has one motion only")
+        self.fresh_motions = bool(fresh_motions)
         self.features = get_features(feature)
         self.batch_size = int(_checks.positive("batch_size", batch_size))
         self.batches_per_epoch = int(_checks.positive("batches_per_epoch", batches_per_epoch))
@@ -215,16 +219,25 @@ class OnTheFlyBatches(BatchSource):
         self.task = task
         self._g = torch.Generator().manual_seed(int(seed))
 
-    def draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def draw(self, n: int, trajectory: Optional[Trajectory] = None) -> tuple[torch.Tensor, torch.Tensor]:
         """n fresh samples: (scaled features float32 (n, F), targets: the task's, or the class
-        labels int64 (n,) without one); one plant call on the source's generator."""
-        s = self.plant.draw(self.trajectory, n, self._g)
+        labels int64 (n,) without one); one plant call on the source's generator, on
+        ``trajectory`` (default: the source's)."""
+        s = self.plant.draw(trajectory if trajectory is not None else self.trajectory, n, self._g)
         X = self.features.compute(s.q_cmd_rad, s.pose, self.plant.robot)
         return self.scaler(X).to(torch.float32), (s.label if self.task is None else self.task.targets(s.mask))
+
+    def next_motion(self) -> Trajectory:
+        """With ``fresh_motions``: a new motion of the trajectory's family, its seed drawn from the
+        source's generator in [2^32, 2^62), a stream disjoint from the seeds a config names
+        (below 2^32: the validation and test motions), so training never sees a held-out motion."""
+        seed = int(torch.randint(2 ** 32, 2 ** 62, (1,), generator=self._g))
+        return self.trajectory.resample(seed)
 
     def __iter__(self) -> Iterator[tuple[torch.Tensor, torch.Tensor]]:
         B = self.batch_size
         for k in epoch_chunks(self.batches_per_epoch, self.chunk_batches):
-            X, y = self.draw(k * B)
+            # with fresh_motions, one new motion per chunk: chunks stay aligned to epochs, so a resume stays exact
+            X, y = self.draw(k * B, self.next_motion() if self.fresh_motions else None)
             for i in range(0, k * B, B):  # contiguous row slices (views of the chunk)
                 yield X[i:i + B], y[i:i + B]
