@@ -17,11 +17,14 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from ur10fd.jobs.entry import RESULT_FILES as _ENTRY_RESULT_FILES
+
 log = logging.getLogger("ur10fd.jobs.sweep")
 
 METRICS = ("accuracy", "precision", "recall", "auroc", "cross_entropy")
 #: what a completed job of each entry point leaves: train / evaluate, monitor, export
-RESULT_FILES = ("metrics.json", "summary.json", "export.json")  # (entry.RESULT_FILES adds error.json)
+#: what a finished job leaves (entry.RESULT_FILES without error.json, a failed or interrupted job's)
+RESULT_FILES = tuple(f for f in _ENTRY_RESULT_FILES if f != "error.json")
 
 
 def collect(sweep_dir: Path) -> list[dict]:

@@ -25,7 +25,7 @@ from typing import List, Optional
 import torch
 
 from ur10fd import _checks
-from ur10fd.sim.robot import Robot
+from ur10fd.sim.robot import Robot, joint_label
 from ur10fd.sim.trajectory import SEED_END_DEG, SEED_START_DEG, TRAJECTORIES, Trajectory
 
 #: Peak speed of a minimum-jerk segment over its mean speed (distance / duration).
@@ -79,9 +79,6 @@ def _numbers(name: str, values, n: Optional[int] = None, positive: bool = False)
     return out
 
 
-def _joint(robot: Optional[Robot], j: int) -> str:
-    """Joint ``j`` (0-based) as a message names it: 1-based, with its URDF name if known."""
-    return f"joint {j + 1} ({robot.joint_names[j]})" if robot is not None else f"joint {j + 1}"
 
 
 def _dof(dof, robot: Optional[Robot], lists: dict, kind: str) -> int:
@@ -113,7 +110,7 @@ def _need_finite_speeds(v: Optional[torch.Tensor], robot: Optional[Robot], why: 
     bad = [j for j in range(len(v)) if not math.isfinite(float(v[j]))]
     if bad:
         raise ValueError(f"speed_limit_deg_s must be given (one value per joint, deg/s) {why}: robot "
-                         f"{robot.name!r} has no velocity limit for {_joint(robot, bad[0])}")
+                         f"{robot.name!r} has no velocity limit for {joint_label(robot, bad[0])}")
     return v
 
 
@@ -198,10 +195,10 @@ class Random(Trajectory):
         lo, hi = lower.clamp(min=-r), upper.clamp(max=r)
         for j in range(self.dof):
             if not lower[j] <= upper[j]:
-                raise ValueError(f"lower_deg must not exceed upper_deg: {_joint(robot, j)} has "
+                raise ValueError(f"lower_deg must not exceed upper_deg: {joint_label(robot, j)} has "
                                  f"[{math.degrees(lower[j]):g}, {math.degrees(upper[j]):g}] deg")
             if not lo[j] <= hi[j]:
-                raise ValueError(f"range_deg {self.range_deg:g} leaves {_joint(robot, j)} no room: its limits are "
+                raise ValueError(f"range_deg {self.range_deg:g} leaves {joint_label(robot, j)} no room: its limits are "
                                  f"[{math.degrees(lower[j]):g}, {math.degrees(upper[j]):g}] deg")
         return lo, hi
 
@@ -310,7 +307,7 @@ class Waypoints(Trajectory):
         if robot is not None:
             lo, hi = robot.lower_rad.to(_F64), robot.upper_rad.to(_F64)
             for k, j in ((points < lo) | (points > hi)).nonzero().tolist()[:1]:
-                raise ValueError(f"waypoints_deg puts {_joint(robot, j)} at {rows[k][j]:g} deg in waypoint {k}, outside "
+                raise ValueError(f"waypoints_deg puts {joint_label(robot, j)} at {rows[k][j]:g} deg in waypoint {k}, outside "
                                  f"its limits [{math.degrees(lo[j]):g}, {math.degrees(hi[j]):g}] deg")
         return points
 
@@ -331,7 +328,7 @@ class Waypoints(Trajectory):
     def _check_speeds(points, knots, v, robot) -> None:
         peak = MIN_JERK_PEAK * (points[1:] - points[:-1]).abs() / (knots[1:] - knots[:-1])[:, None]
         for k, j in (peak > v * (1 + 1e-9)).nonzero().tolist()[:1]:
-            raise ValueError(f"times_s gives {_joint(robot, j)} a peak speed of {math.degrees(peak[k, j]):.4g} deg/s "
+            raise ValueError(f"times_s gives {joint_label(robot, j)} a peak speed of {math.degrees(peak[k, j]):.4g} deg/s "
                              f"between waypoints {k} and {k + 1}, over its limit {math.degrees(v[j]):.4g} deg/s (a "
                              "min-jerk segment peaks at 1.875 x distance / duration): give that segment more time")
 

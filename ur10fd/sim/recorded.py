@@ -16,14 +16,12 @@ import numpy as np
 import torch
 
 from ur10fd import _checks
-from ur10fd.sim.robot import Robot
+from ur10fd.sim.robot import Robot, joint_label
 from ur10fd.sim.trajectory import TRAJECTORIES, Trajectory
 
 _F64 = torch.float64
 
 
-def _joint(robot: Optional[Robot], j: int) -> str:
-    return f"joint {j + 1}" + (f" ({robot.joint_names[j]})" if robot is not None else "")
 
 
 # --------------------------------------------------------------------------------------------
@@ -180,7 +178,7 @@ class File(Trajectory):
             if len(out):
                 r, c = map(int, out[0])
                 raise ValueError(f"{where(r, c)}: {math.degrees(q[r, c]):g} deg is outside the limits of "
-                                 f"{_joint(robot, c)}, [{math.degrees(lo[c]):g}, {math.degrees(hi[c]):g}] deg")
+                                 f"{joint_label(robot, c)}, [{math.degrees(lo[c]):g}, {math.degrees(hi[c]):g}] deg")
 
     # ---- evaluation ----
     def q_rad(self, t_s: torch.Tensor) -> torch.Tensor:

@@ -292,6 +292,11 @@ class Robot:
                 f"urdf={str(self.urdf_path)!r})")
 
 
+def joint_label(robot: Optional["Robot"], j: int) -> str:
+    """Joint ``j`` (0-based) as a message names it: 1-based, with its URDF name if the robot is known."""
+    return f"joint {j + 1} ({robot.joint_names[j]})" if robot is not None else f"joint {j + 1}"
+
+
 def load_robot(urdf: Optional[str | Path] = None, root_link: Optional[str] = None,
                tip_link: Optional[str] = None) -> Robot:
     """The chain from ``root_link`` to ``tip_link`` of ``urdf`` (a path or a shipped name:
