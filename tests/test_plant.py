@@ -51,8 +51,8 @@ def test_exact_measurement_and_registries():
     assert make_fault("offset", offset_deg=0.1).offset_deg == 0.1 and isinstance(make_measurement("exact"), Exact)
     with pytest.raises(ValueError, match="fault kind 'offset':"):
         make_fault("offset", size_deg=1)
-    with pytest.raises(ValueError, match="unknown measurement kind 'noisy'"):
-        make_measurement("noisy")
+    with pytest.raises(ValueError, match="unknown measurement kind 'tracker'"):
+        make_measurement("tracker")
 
 
 def test_plant_refuses_a_motion_of_another_arm(robot):

@@ -29,8 +29,10 @@ def main(cfg: DictConfig) -> float:
 
     def closing(result: dict, out_dir: Path) -> str:
         m, s = result["metrics"], result["scenario"]
-        return (f"{s['freq']:g} Hz, {s['fault_deg']:g} deg, A {s['amplitude_deg']:g} deg, f {s['disturbance_hz']:g} Hz: "
-                f"accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on {m['n_samples']} samples "
+        where = f"{result['test_set']} ({result['n_motions']} motions)" if result.get("test_set") else "its motion"
+        window = f", window {result['window']}" if result.get("window", 1) > 1 else ""
+        return (f"{result['checkpoint']} on {where}, {s['freq']:g} Hz, fault {s['fault_text']}, {s['measurement_text']}"
+                f"{window}: accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on {m['n_samples']} samples "
                 f"-> {out_dir}")
 
     result = run_job("ur10fd.evaluate", lambda out, ov: jobs.evaluate(cfg, out, ov), closing)

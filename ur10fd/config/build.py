@@ -61,20 +61,33 @@ def build_scenario(cfg: DictConfig) -> Scenario:
                          "(trajectory=random)")
     sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
                   build("features", cfg.features), float(cfg.freq))
-    check_meaningful(sc)
+    check_meaningful(sc, cfg)
     return sc
 
 
-def check_meaningful(sc: Scenario) -> None:
+def check_meaningful(sc: Scenario, cfg: Optional[DictConfig] = None) -> None:
     """Refuse a scenario whose numbers cannot mean what they say: a disturbance at or above the
-    Nyquist rate of the sampling clock, a fault that starts after the motion has ended."""
+    Nyquist rate of the sampling clock (the top of a fault's frequency range), a fault that starts
+    after the motion has ended, a true arm the robot cannot have (``measurement.true_origin_mm``),
+    and (with its config) a knob set to a value that cannot reach the fault."""
     nyquist = sc.sample_hz / 2
     if sc.fault.highest_hz >= nyquist:
-        raise ValueError(f"disturbance.freq_hz={sc.fault.highest_hz:g} is not allowed at freq={sc.sample_hz:g}: must be "
-                         f"below the Nyquist rate freq / 2 = {nyquist:g} Hz (raise freq or lower the frequency)")
+        if getattr(sc.fault, "kind", "offset") == "offset":
+            what = f"disturbance.freq_hz={sc.fault.highest_hz:g} is not allowed at freq={sc.sample_hz:g}: must be"
+        else:  # a range of frequencies: its top
+            hz = getattr(sc.fault, "disturbance_hz", sc.fault.highest_hz)
+            what = (f"fault.disturbance_hz={list(hz) if isinstance(hz, tuple) else hz} is not allowed at "
+                    f"freq={sc.sample_hz:g}: its top {sc.fault.highest_hz:g} Hz must be")
+        raise ValueError(f"{what} below the Nyquist rate freq / 2 = {nyquist:g} Hz (raise freq or lower the frequency)")
     if not sc.fault.onset_s < sc.trajectory.duration_s:
         raise ValueError(f"onset_s={sc.fault.onset_s:g} is not allowed: must be inside the scenario, "
                          f"0 <= onset_s < trajectory.duration_s = {sc.trajectory.duration_s:g} s")
+    try:
+        sc.measurement.true_robot(sc.robot)
+    except ValueError as exc:
+        raise ValueError(f"measurement.{exc}") from None
+    if cfg is not None:
+        check_fault_knobs(cfg)
 
 
 #: Bytes a sample costs while a data set is built (commanded and true joints, the pose, the
@@ -131,10 +144,11 @@ def build_learner(cfg: DictConfig, sc: Scenario) -> Learner:
 
     task: Task = build("task", cfg.task)
     n_outputs = task.n_outputs(sc.robot.dof)
+    n_features = sc.features.dim_for(sc.robot.dof)
     if cfg.model.get("hidden") is not None:  # a fully connected net: its size is known before it is built
         hidden = [int(h) for h in cfg.model.hidden]
-        check_widths([sc.features.dim, *hidden, n_outputs], f"model.hidden={hidden}")
-    model = build("model", cfg.model, sc.features.dim, n_outputs)
+        check_widths([n_features, *hidden, n_outputs], f"model.hidden={hidden}")
+    model = build("model", cfg.model, n_features, n_outputs)
     optimizer = build("optim", cfg.optim, model.parameters())
     scheduler = build_scheduler(cfg.optim.schedule, optimizer, cfg.trainer.max_epochs, cfg.optim.min_lr_ratio)
     return Learner(task, model, cfg.model.name, node_fields("model", cfg.model), n_outputs, optimizer, scheduler)
@@ -172,22 +186,74 @@ def upgrade_config(config: dict) -> dict:
 FAULT_KNOBS = {"fault_deg": "offset_deg", "disturbance.amplitude_deg": "amplitude_deg",
                "disturbance.freq_hz": "disturbance_hz", "onset_s": "onset_s"}
 
+#: The knobs' schema defaults (a knob that cannot reach the fault must keep its default).
+_KNOB_DEFAULTS = {"fault_deg": 0.5, "disturbance.amplitude_deg": 0.0, "disturbance.freq_hz": 1.0, "onset_s": 0.0}
 
-def sync_fault_knobs(cfg: DictConfig, given: tuple[str, ...] = ()) -> None:
+#: Per fault kind, the field to give instead of a knob that does not reach it.
+_INSTEAD = {"range": {"fault_deg": "fault.size_deg=[lo,hi]", "disturbance.amplitude_deg": "fault.amplitude_deg=[lo,hi]",
+                      "disturbance.freq_hz": "fault.disturbance_hz=[lo,hi]"},
+            "drift": {"fault_deg": "fault.offset_deg (and fault.rate_deg_s)"}}
+
+
+def _kind_knobs(cfg: DictConfig) -> dict:
+    """The knobs the config's fault kind has a field for: all of them for ``offset``, ``onset_s``
+    for the other kinds (when they have an ``onset_s`` field)."""
+    if cfg.fault.get("name") == "offset":
+        return FAULT_KNOBS
+    return {"onset_s": "onset_s"} if "onset_s" in cfg.fault else {}
+
+
+def _knob_plan(cfg: DictConfig, given: Optional[tuple[str, ...]]) -> dict:
+    """The knob values that make the knobs say what the fault does, or a one-line refusal of a
+    knob the user typed that does not reach the fault. ``given``: the knobs the user typed; None:
+    not known, then for a fault kind other than ``offset`` a knob differing from its default (and
+    from its fault field) counts as typed."""
+    name = cfg.fault.get("name")
+    knobs, plan = _kind_knobs(cfg), {}
+    for knob in FAULT_KNOBS:
+        value = float(OmegaConf.select(cfg, knob))
+        default = _KNOB_DEFAULTS[knob]
+        field = knobs.get(knob)
+        if field is not None:
+            actual = cfg.fault[field]
+            if value == float(actual):
+                continue
+            typed = knob in given if given is not None else (name != "offset" and value != default)
+            if typed:
+                raise ValueError(f"{knob}={OmegaConf.select(cfg, knob)} does not reach the fault: its fault sets "
+                                 f"fault.{field}={actual} directly; give fault.{field}= instead")
+            plan[knob] = actual
+            continue
+        if value == default:
+            continue
+        typed = knob in given if given is not None else True
+        if typed:
+            instead = _INSTEAD.get(name, {}).get(knob, "the fault's own fields (fault.<field>=)")
+            raise ValueError(f"{knob}={OmegaConf.select(cfg, knob)} does not reach fault={name}: it feeds fault=offset "
+                             f"only; give {instead} instead")
+        plan[knob] = default  # another scenario's value (a checkpoint's, with another fault): not this fault's
+    return plan
+
+
+def sync_fault_knobs(cfg: DictConfig, given: Optional[tuple[str, ...]] = None) -> None:
     """Make the top-level knobs say what the fault does. The fault node is the truth (a user may
     set ``fault.offset_deg`` directly, or a checkpoint's config may have): each knob is set to its
     fault field, so metrics, tables and closing lines report the fault that ran. A knob in
-    ``given`` (the user typed it) that does not reach the fault is refused in one line."""
-    if cfg.fault.get("name") != "offset":
-        return
-    for knob, field in FAULT_KNOBS.items():
-        actual = cfg.fault[field]
-        if float(OmegaConf.select(cfg, knob)) == float(actual):
-            continue
-        if knob in given:
-            raise ValueError(f"{knob}={OmegaConf.select(cfg, knob)} does not reach the fault: its fault sets "
-                             f"fault.{field}={actual} directly; give fault.{field}= instead")
-        OmegaConf.update(cfg, knob, actual, merge=False)
+    ``given`` (the user typed it) that does not reach the fault is refused in one line.
+
+    The knobs ``fault_deg`` and ``disturbance.*`` feed ``fault=offset`` only; another kind has
+    its own fields, and those knobs keep their defaults (a value from another scenario is reset).
+    ``given=None`` (not known, e.g. training): for a kind other than ``offset`` a knob that
+    differs from its default is taken as typed, and refused if it does not reach the fault."""
+    for knob, value in _knob_plan(cfg, given).items():
+        OmegaConf.update(cfg, knob, value, merge=False)
+
+
+def check_fault_knobs(cfg: DictConfig) -> None:
+    """The refusals of :func:`sync_fault_knobs` without its changes (``given`` not known): a
+    knob set to a value that cannot reach the config's fault (``fault=range fault_deg=0.3``)."""
+    if cfg.fault.get("name") != "offset":  # the study's fault: every knob reaches it, nothing to refuse
+        _knob_plan(cfg, None)
 
 
 def absolute_paths(cfg: DictConfig) -> None:

@@ -1,10 +1,10 @@
 """One config group per component, each option a registered implementation.
 
 A group (``robot/``, ``trajectory/``, ``fault/``, ``measurement/``, ``features/``, ``task/``,
-``model/``, ``optim/``) maps a YAML option to an implementation registered under the same name.
-Each option's structured schema (``<option>_schema`` in Hydra's ConfigStore) is generated from the
-implementation's own signature, so its fields and defaults have one home, the code, and an
-unknown field is an error at composition; the option's YAML only says what differs. A node's
+``model/``, ``optim/``, ``scaler/``) maps a YAML option to an implementation registered under the
+same name. Each option's structured schema (``<option>_schema`` in Hydra's ConfigStore) is
+generated from the implementation's own signature, so its fields and defaults have one home, the
+code, and an unknown field is an error at composition; the option's YAML only says what differs. A node's
 ``name`` is the registry key it is built from (``_target_``-style, but only registered names can
 be instantiated, never an arbitrary import path from a config file).
 
@@ -68,6 +68,8 @@ GROUPS: dict[str, Group] = {
     "task": Group("ur10fd.learn.tasks", "TASKS"),
     "model": Group("ur10fd.learn.models", "MODELS", runtime=("in_features", "n_classes")),
     "optim": Group("ur10fd.learn.optim", "OPTIMIZERS", runtime=("params",), common=OptimProtocol),
+    # the fitted values are the training data's, never a config's
+    "scaler": Group("ur10fd.learn.normalisation", "SCALERS", runtime=("xmin", "xmax", "mean", "std", "feature_names")),
 }
 
 #: The scenario's groups (shared by train, evaluate and monitor); the rest are the learner's.

@@ -72,6 +72,7 @@ class TrainConfig(ScenarioConfig):
     task: Any = MISSING
     model: Any = MISSING
     optim: Any = MISSING
+    scaler: Any = MISSING  # scaler/: minmax (the study's, default) | zscore; fitted on the train split
     data: DataConfig = field(default_factory=DataConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     resume: Optional[str] = None  # path to a last.pt to continue
@@ -85,9 +86,13 @@ class EvalConfig(ScenarioConfig):
     checkpoint's own training scenario (the study's defaults for its exported network); the rest
     of the scenario stays the checkpoint's."""
 
-    checkpoint: str = "???"  # a shipped model's name (study), a ur10fd checkpoint (.pt) or an exported .json
+    checkpoint: str = "???"  # a shipped model's name (study, workspace), a baseline (bayes, ls), a ur10fd checkpoint (.pt) or an exported .json
     which: str = "best"  # best | last weights of a ur10fd checkpoint
     split: str = "all"  # all: the whole scenario data set (the study's Table VI); test: the training split's test part
+    test_set: Optional[str] = None  # null: the scenario's trajectory; heldout_random | study_path | shifted_study (ur10fd.sim.testsets)
+    test_motions: int = 10  # motions in test_set (heldout_random, shifted_study)
+    test_seed: int = 0  # which motions of the set (0..9999)
+    window: int = 1  # samples a decision sees: the causal window k-window+1..k of one motion; scored where it is full
     figures: bool = True
     overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
 
@@ -188,9 +193,10 @@ def check_keys(cfg: DictConfig) -> None:
 
 def validate(cfg: DictConfig | dict) -> None:
     """Every check of a composed training config, and one build of every component (robot,
-    trajectory, fault, measurement, features, task, model, optimiser, schedule); the first problem
-    raises a one-line ``ValueError`` naming the key."""
+    trajectory, fault, measurement, features, task, model, optimiser, schedule, scaler); the first
+    problem raises a one-line ``ValueError`` naming the key."""
     from ur10fd.config.build import build_learner, build_scenario, check_memory
+    from ur10fd.config.components import build
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     check_keys(c)
@@ -212,6 +218,7 @@ def validate(cfg: DictConfig | dict) -> None:
                          "fault class is the healthy motion; give the fault a nonzero size")
     check_memory(c, sc, sc.robot.dof + 1, "the data set")
     build_learner(c, sc)
+    build("scaler", c.scaler)
 
 
 def to_plain(cfg: DictConfig) -> dict:

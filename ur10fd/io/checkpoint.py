@@ -15,11 +15,15 @@ declared architecture against the stored tensors and the size bounds of
 :mod:`ur10fd.learn.models` before anything is built, and refuses a model with a non-finite
 weight, buffer or scaler bound. Every refusal is a one-line ``ValueError`` naming the file.
 
-:func:`rebuild_model` turns one back into a ready model and scaler for a later experiment.
+:func:`rebuild_model` turns one back into a ready model and scaler for a later experiment;
+:func:`load_diagnoser` into a :class:`Diagnoser` (``diagnose(q_cmd_rad, pose)`` -> posteriors).
+The scaler's state names its ``kind`` (``minmax``, ``zscore``); a state without one is min-max
+(every checkpoint written before the ``scaler/`` group).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -27,7 +31,7 @@ import math
 import os
 import random
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
@@ -35,7 +39,7 @@ import numpy as np
 import torch
 
 from ur10fd.learn.models import MAX_PARAMETERS, build_model, check_widths, nonfinite
-from ur10fd.learn.normalisation import MinMaxScaler
+from ur10fd.learn.normalisation import SCALERS, Scaler, scaler_from_state
 
 #: 2: a content digest (``digest``) in every file; 1 (read still): none.
 FORMAT_VERSION = 2
@@ -296,26 +300,53 @@ def check_checkpoint(ckpt: dict, where: str = "checkpoint") -> None:
     _check_config(ckpt, where)
 
 
+def _float_tensor(t, key: str, F: int, where: str) -> torch.Tensor:
+    if not isinstance(t, torch.Tensor) or t.layout != torch.strided or not t.is_floating_point():
+        raise ValueError(f"{where}: scaler {key} must be a floating-point tensor, got {type(t).__name__}")
+    if t.shape != (F,):
+        raise ValueError(f"{where}: scaler {key} has shape {tuple(t.shape)}; the model has {F} features")
+    bad = nonfinite(t)
+    if bad:
+        raise ValueError(f"{where}: scaler {key} has {bad} non-finite values; refusing a broken model")
+    return t
+
+
+def _positive_number(x, what: str, where: str) -> None:
+    if not isinstance(x, (int, float)) or isinstance(x, bool) or not math.isfinite(x) or x <= 0:
+        raise ValueError(f"{where}: scaler {what} must be a finite number > 0, got {x!r}"[:300])
+
+
 def _check_scaler(sc, F: int, where: str) -> None:
-    if not isinstance(sc, dict) or "xmin" not in sc or "xmax" not in sc:
-        raise ValueError(f"{where}: scaler must hold xmin and xmax")
-    for key in ("xmin", "xmax"):
-        t = sc[key]
-        if not isinstance(t, torch.Tensor) or t.layout != torch.strided or not t.is_floating_point():
-            raise ValueError(f"{where}: scaler {key} must be a floating-point tensor, got {type(t).__name__}")
-        if t.shape != (F,):
-            raise ValueError(f"{where}: scaler {key} has shape {tuple(t.shape)}; the model has {F} features")
-        bad = nonfinite(t)
-        if bad:
-            raise ValueError(f"{where}: scaler {key} has {bad} non-finite values; refusing a broken model")
-    below = torch.nonzero(sc["xmax"].double() < sc["xmin"].double()).flatten().tolist()
-    if below:
-        raise ValueError(f"{where}: scaler xmax < xmin for feature(s) {below}; refusing a broken model")
-    eps = sc.get("eps", 1e-9)
-    if not isinstance(eps, (int, float)) or isinstance(eps, bool) or not math.isfinite(eps) or eps <= 0:
-        raise ValueError(f"{where}: scaler eps must be a finite number > 0, got {eps!r}")
-    if not isinstance(sc.get("clip", True), bool):
-        raise ValueError(f"{where}: scaler clip must be true or false")
+    """The scaler state, per ``kind`` (none: ``minmax``): (F,) finite floating-point tensors,
+    ``xmax >= xmin`` / ``std > 0``, a finite ``eps > 0``, a valid ``clip``, F names or none."""
+    if not isinstance(sc, dict):
+        raise ValueError(f"{where}: scaler must hold xmin and xmax (minmax) or kind, mean and std (zscore)")
+    kind = sc.get("kind", "minmax")
+    if not isinstance(kind, str) or kind not in SCALERS:
+        raise ValueError(f"{where}: scaler kind {kind!r} is not allowed: must be one of "
+                         f"{', '.join(SCALERS.names())}"[:300])
+    if kind == "minmax":
+        if "xmin" not in sc or "xmax" not in sc:
+            raise ValueError(f"{where}: scaler must hold xmin and xmax")
+        for key in ("xmin", "xmax"):
+            _float_tensor(sc[key], key, F, where)
+        below = torch.nonzero(sc["xmax"].double() < sc["xmin"].double()).flatten().tolist()
+        if below:
+            raise ValueError(f"{where}: scaler xmax < xmin for feature(s) {below}; refusing a broken model")
+        _positive_number(sc.get("eps", 1e-9), "eps", where)
+        if not isinstance(sc.get("clip", True), bool):
+            raise ValueError(f"{where}: scaler clip must be true or false")
+    else:  # zscore
+        if "mean" not in sc or "std" not in sc:
+            raise ValueError(f"{where}: a zscore scaler must hold mean and std")
+        for key in ("mean", "std"):
+            _float_tensor(sc[key], key, F, where)
+        low = torch.nonzero(~(sc["std"].double() > 0)).flatten().tolist()
+        if low:
+            raise ValueError(f"{where}: scaler std <= 0 for feature(s) {low}; refusing a broken model")
+        _positive_number(sc.get("eps", 1e-6), "eps", where)
+        if sc.get("clip") is not None:
+            _positive_number(sc["clip"], "clip (null: no clipping)", where)
     _names(sc.get("feature_names", ()), F, "scaler feature_names", where, allow_empty=True)
 
 
@@ -351,12 +382,24 @@ def _check_config(ckpt: dict, where: str) -> None:
     if isinstance(name, str):
         from ur10fd.learn.features import FEATURES
 
-        if name in FEATURES and FEATURES.get(name).dim != spec["in_features"]:
-            raise ValueError(f"{where}: features={name} has {FEATURES.get(name).dim} values but the model takes "
-                             f"{spec['in_features']}")
+        dof = checkpoint_dof(ckpt, where)
+        if name in FEATURES and FEATURES.get(name).dim_for(dof) != spec["in_features"]:
+            raise ValueError(f"{where}: features={name} has {FEATURES.get(name).dim_for(dof)} values "
+                             f"{'for ' + str(dof) + ' joints ' if FEATURES.get(name).per_dof else ''}"
+                             f"but the model takes {spec['in_features']}")
 
 
-def rebuild_model(ckpt: dict, which: str = "best", source: str = "checkpoint") -> tuple[torch.nn.Module, MinMaxScaler]:
+def checkpoint_dof(ckpt: dict, where: str = "checkpoint") -> int:
+    """The trained arm's number of joints: ``robot.dof`` (a checkpoint from before it was recorded:
+    6, the UR10's); one line for anything but an integer >= 1."""
+    robot = ckpt.get("robot") or {}
+    dof = robot.get("dof", 6) if isinstance(robot, dict) else None
+    if not isinstance(dof, int) or isinstance(dof, bool) or dof < 1:
+        raise ValueError(f"{where}: robot.dof must be an integer >= 1, got {dof!r}"[:300])
+    return dof
+
+
+def rebuild_model(ckpt: dict, which: str = "best", source: str = "checkpoint") -> tuple[torch.nn.Module, Scaler]:
     """The checkpoint's model (``best`` weights, or ``last``) in eval mode, and its scaler.
     ``last`` needs a ``last.pt``: a ``best.pt`` holds the best weights only. ``source`` names the
     file in the one-line errors."""
@@ -372,17 +415,86 @@ def rebuild_model(ckpt: dict, which: str = "best", source: str = "checkpoint") -
     except (RuntimeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{source}: its weights do not fit its declared model: {_first_line(exc)}") from None
     model.eval()
-    return model, MinMaxScaler.from_state_dict(ckpt["scaler"])
+    try:
+        scaler = scaler_from_state(ckpt["scaler"])  # by its kind; none recorded: min-max
+    except ValueError as exc:
+        raise ValueError(f"{source}: {exc}") from None
+    return model, scaler
+
+
+@functools.lru_cache(maxsize=8)
+def _load_robot(urdf: Optional[str], root_link: Optional[str], tip_link: Optional[str]):
+    from ur10fd.sim.robot import load_robot
+
+    return load_robot(urdf, root_link, tip_link)
+
+
+def robot_node(config: Optional[dict]) -> dict:
+    """``{urdf, root_link, tip_link}`` of the arm a training config names: its ``robot`` node, a
+    config from before the robot group its ``urdf`` key, none (the study's exported network) the UR10."""
+    config = config or {}
+    node = config.get("robot")
+    if isinstance(node, dict):
+        return {"urdf": node.get("urdf") or "ur10", "root_link": node.get("root_link"), "tip_link": node.get("tip_link")}
+    return {"urdf": config.get("urdf") or "ur10", "root_link": None, "tip_link": None}
+
+
+def _as_input(x, name: str) -> torch.Tensor:
+    """A NumPy array or torch tensor of float32 / float64 as a float64 CPU tensor; one line otherwise."""
+    if isinstance(x, np.ndarray):
+        if x.dtype not in (np.float32, np.float64):
+            raise ValueError(f"{name} must be float32 or float64, got a numpy array of {x.dtype}")
+        return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float64))
+    if isinstance(x, torch.Tensor):
+        if x.dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"{name} must be float32 or float64, got a torch tensor of {x.dtype}")
+        return x.detach().to("cpu", torch.float64)
+    raise ValueError(f"{name} must be a numpy array or a torch tensor (float32 or float64), got {type(x).__name__}")
+
+
+def _check_finite(t: torch.Tensor, name: str) -> None:
+    bad = ~torch.isfinite(t)
+    if bool(bad.any()):
+        row = int(bad.reshape(t.shape[0], -1).any(1).nonzero()[0])
+        raise ValueError(f"{name} has {int(bad.sum())} non-finite values (first in row {row}); all must be finite")
+
+
+#: A pose's rotation part may differ from an orthonormal matrix by this much (entries of R^T R - I).
+POSE_ORTHONORMAL_TOL = 1e-3
+
+
+def check_poses(pose: torch.Tensor, name: str = "pose") -> None:
+    """(N, 4, 4) finite homogeneous rigid transforms: bottom row [0 0 0 1], rotation part
+    orthonormal to :data:`POSE_ORTHONORMAL_TOL`; one line naming the first bad row otherwise."""
+    if pose.shape[0] == 0:
+        return
+    bottom = pose[:, 3, :] - torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=pose.dtype)
+    off = bottom.abs().amax(1) > 1e-6
+    if bool(off.any()):
+        k = int(off.nonzero()[0])
+        raise ValueError(f"{name}[{k}] is not a homogeneous transform: its bottom row is {pose[k, 3].tolist()}, "
+                         "must be [0, 0, 0, 1] (poses are (N, 4, 4) matrices [R p; 0 1], p in metres)")
+    R = pose[:, :3, :3]
+    err = (R.transpose(1, 2) @ R - torch.eye(3, dtype=pose.dtype)).abs().amax((1, 2))
+    bad = err > POSE_ORTHONORMAL_TOL
+    if bool(bad.any()):
+        k = int(bad.nonzero()[0])
+        raise ValueError(f"{name}[{k}] is not a rigid transform: its rotation part is not orthonormal "
+                         f"(max |R^T R - I| = {float(err[k]):.3g} > {POSE_ORTHONORMAL_TOL})")
 
 
 @dataclass
 class Diagnoser:
     """A trained classifier ready to use: ``model`` maps scaled features to logits, ``scaler``
-    maps raw features (``feature``) to [0, 1]. ``config`` is the training config (plain dict;
-    the scenario it was trained on) or None for the study's exported network."""
+    maps raw features (``feature``) to the model's input. ``config`` is the training config (plain
+    dict; the scenario it was trained on) or None for the study's exported network.
+
+    :meth:`diagnose` is the call for a user's own motion: commanded joints and measured poses in,
+    posteriors out; the diagnoser computes its own features (the nominal pose of residual
+    features with :attr:`robot`, the trained arm, built on first use)."""
 
     model: torch.nn.Module
-    scaler: MinMaxScaler
+    scaler: Scaler
     feature: str
     class_names: list
     config: Optional[dict]
@@ -390,12 +502,82 @@ class Diagnoser:
     kind: str  # "checkpoint" | "exported"
     robot_dof: int = 6
     config_source: Optional[dict] = None  # the training config unresolved (interpolations kept), if recorded
+    _robot: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def dof(self) -> int:
+        """The trained arm's number of joints (``robot_dof``): the posteriors have ``dof + 1`` columns."""
+        return self.robot_dof
+
+    @property
+    def robot(self):
+        """The trained arm (:class:`ur10fd.sim.robot.Robot`), from the config's ``robot`` node via
+        ``load_robot(urdf, root_link, tip_link)`` on first use (the exported network and old
+        checkpoints: the UR10); the nominal poses of residual features are its FK."""
+        if self._robot is None:
+            node = robot_node(self.config)
+            try:
+                robot = _load_robot(node["urdf"], node["root_link"], node["tip_link"])
+            except ValueError as exc:
+                raise ValueError(f"{self.source}: robot.urdf={node['urdf']!r}: {exc}"[:400]) from None
+            self.robot = robot
+        return self._robot
+
+    @robot.setter
+    def robot(self, robot) -> None:
+        if robot is not None and robot.dof != self.robot_dof:
+            raise ValueError(f"{self.source}: robot {robot.name!r} has {robot.dof} joints but the model diagnoses "
+                             f"{self.robot_dof}")
+        self._robot = robot
+
+    @property
+    def features(self):
+        """The :class:`ur10fd.learn.features.FeatureKind` the model was trained on."""
+        from ur10fd.learn.features import get_features
+
+        return get_features(self.feature)
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return self.features.feature_names(self.dof)
 
     @torch.no_grad()
     def logits(self, X_raw: torch.Tensor) -> torch.Tensor:
         """(N, F) raw features (feature units) -> (N, C) logits, in the model's dtype."""
         dtype = next(self.model.parameters()).dtype
         return self.model(self.scaler(X_raw.to(torch.float64)).to(dtype))
+
+    @torch.no_grad()
+    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """Posteriors of a motion: ``q_cmd_rad`` (N, dof) commanded joints in rad, ``pose`` (N, 4, 4)
+        measured end-effector poses in metres in the robot's base frame (NumPy or torch, float32
+        or float64) -> (N, dof + 1) float64 tensor, column 0 no fault, column j joint j faulty.
+
+        The features are computed here, in float64 (a pose-only model does not use ``q_cmd_rad``
+        beyond its checks); ``t_s`` (N,) sample times in s is optional and checked, and no shipped
+        feature kind uses it. Wrong types, shapes, non-finite values or a pose that is no rigid
+        transform are refused with a one-line ``ValueError``."""
+        dof = self.dof
+        q = _as_input(q_cmd_rad, "q_cmd_rad")
+        P = _as_input(pose, "pose")
+        if q.ndim != 2 or q.shape[1] != dof:
+            raise ValueError(f"q_cmd_rad must have shape (N, {dof}) for this {dof}-joint model, got {tuple(q.shape)}")
+        if P.ndim != 3 or P.shape[1:] != (4, 4):
+            raise ValueError(f"pose must have shape (N, 4, 4), got {tuple(P.shape)}")
+        if P.shape[0] != q.shape[0]:
+            raise ValueError(f"pose has {P.shape[0]} samples but q_cmd_rad {q.shape[0]}; give one pose per command")
+        if t_s is not None:
+            t = _as_input(t_s, "t_s")
+            if t.shape != (q.shape[0],):
+                raise ValueError(f"t_s must have shape ({q.shape[0]},) (one time per sample), got {tuple(t.shape)}")
+            _check_finite(t, "t_s")
+        if q.shape[0]:
+            _check_finite(q, "q_cmd_rad")
+            _check_finite(P, "pose")
+        check_poses(P)
+        feats = self.features
+        X = feats.compute(q, P, self.robot if feats.needs_nominal else None)
+        return torch.softmax(self.logits(X).to(torch.float64), dim=-1)
 
 
 def resolve_checkpoint(name_or_path: str | Path, key: str = "checkpoint") -> Path:
@@ -435,10 +617,12 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
     feature = feature_name(ckpt["config"])
     if not isinstance(feature, str):
         raise ValueError(f"{where}: its config's features must name a feature kind, got {feature!r}"[:300])
-    robot = ckpt.get("robot") or {}
-    dof = robot.get("dof", 6) if isinstance(robot, dict) else None
-    if not isinstance(dof, int) or isinstance(dof, bool) or dof < 1:
-        raise ValueError(f"{where}: robot.dof must be an integer >= 1, got {dof!r}"[:300])
+    from ur10fd.learn.features import FEATURES
+
+    if feature not in FEATURES:
+        raise ValueError(f"{where}: features={feature!r} is not a feature kind of this ur10fd: must be one of "
+                         f"{', '.join(FEATURES.names())}"[:300])
+    dof = checkpoint_dof(ckpt, where)
     return Diagnoser(model, scaler, feature, list(ckpt["class_names"]), ckpt["config"], str(path), "checkpoint",
                      dof, ckpt.get("config_unresolved"))
 

@@ -1,6 +1,8 @@
 """Export for deployment: ``python -m ur10fd.io.export checkpoint=PATH`` writes the diagnoser as
-TorchScript and ONNX, the min-max scaler folded in, so a deployment needs neither ur10fd nor its
-bounds: raw features ``(N, F)`` float64 in feature units -> ``logits`` and ``posteriors`` ``(N, C)``.
+TorchScript and ONNX, the scaler (``minmax`` or ``zscore``) folded in, so a deployment needs neither
+ur10fd nor its fitted values: raw features ``(N, F)`` float64 in feature units -> ``logits`` and
+``posteriors`` ``(N, C)``. (Residual feature kinds need the nominal pose of the commanded joints
+to compute those features: the files take the features, not the poses.)
 
 - ``diagnoser.torchscript.pt``: ``torch.jit.load(path)(features) -> (logits, posteriors)``;
 - ``diagnoser.onnx``: input ``features``, outputs ``logits``, ``posteriors``, dynamic batch;
@@ -8,8 +10,9 @@ bounds: raw features ``(N, F)`` float64 in feature units -> ``logits`` and ``pos
   difference of each file's outputs from the checkpoint's on the scenario's data set.
 
 The graph is the checkpoint's own computation (:meth:`ur10fd.io.checkpoint.Diagnoser.logits`): scale
-in float64 with the training bounds and clip to [0, 1], cast to the network's dtype, network,
-softmax.
+in float64 with the training values, ``(f - offset) / scale`` (min-max: ``xmin`` and the span,
+clipped to [0, 1]; z-score: the mean and std, clipped to [-clip, clip] if the scaler clips), cast
+to the network's dtype, network, softmax.
 """
 
 from __future__ import annotations
@@ -23,28 +26,43 @@ import torch
 from torch import nn
 
 from ur10fd.io.checkpoint import Diagnoser
+from ur10fd.learn.normalisation import MinMaxScaler, ZScoreScaler
 
 TORCHSCRIPT_NAME = "diagnoser.torchscript.pt"
 ONNX_NAME = "diagnoser.onnx"
 
 
+def folded_scaler(diagnoser: Diagnoser) -> tuple[torch.Tensor, torch.Tensor, Optional[tuple[float, float]]]:
+    """The diagnoser's scaler as ``(offset (F,), scale (F,), (lo, hi) or None)`` float64, the
+    arithmetic of its ``transform``: ``u = (f - offset) / scale``, clipped to [lo, hi]; a scaler
+    of another kind is refused in one line."""
+    sc = diagnoser.scaler
+    if isinstance(sc, MinMaxScaler):
+        return sc.xmin, torch.clamp(sc.xmax - sc.xmin, min=sc.eps), (0.0, 1.0) if sc.clip else None
+    if isinstance(sc, ZScoreScaler):
+        return sc.mean, torch.clamp(sc.std, min=sc.eps), None if sc.clip is None else (-sc.clip, sc.clip)
+    raise ValueError(f"{diagnoser.source or 'the diagnoser'}: a {getattr(sc, 'kind', type(sc).__name__)} scaler "
+                     "cannot be exported (minmax and zscore can)")
+
+
 class DeployedDiagnoser(nn.Module):
     """Raw features (N, F) float64 -> (logits (N, C), posteriors (N, C)) in the network's dtype,
-    the scaler folded in as buffers."""
+    the scaler folded in as buffers (``offset``, ``scale``)."""
 
     def __init__(self, diagnoser: Diagnoser):
         super().__init__()
-        sc = diagnoser.scaler
-        self.register_buffer("xmin", sc.xmin.to(torch.float64).clone())
-        self.register_buffer("span", torch.clamp(sc.xmax - sc.xmin, min=sc.eps).to(torch.float64).clone())
-        self.clip = bool(sc.clip)
+        offset, scale, clip = folded_scaler(diagnoser)
+        self.register_buffer("offset", offset.to(torch.float64).clone())
+        self.register_buffer("scale", scale.to(torch.float64).clone())
+        self.clip = clip is not None
+        self.lo, self.hi = clip if clip is not None else (0.0, 0.0)
         self.model = diagnoser.model
         self.dtype = next(diagnoser.model.parameters()).dtype
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        u = (features.to(torch.float64) - self.xmin) / self.span
+        u = (features.to(torch.float64) - self.offset) / self.scale
         if self.clip:
-            u = u.clamp(0.0, 1.0)
+            u = u.clamp(self.lo, self.hi)
         logits = self.model(u.to(self.dtype))
         return logits, torch.softmax(logits, dim=-1)
 
@@ -69,7 +87,7 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
     ``export.json``."""
     out_dir = Path(out_dir)
     module = DeployedDiagnoser(diagnoser).eval()
-    F = diagnoser.scaler.xmin.shape[0]
+    F = module.offset.shape[0]
     example = torch.zeros(2, F, dtype=torch.float64)
     check_diagnoser(diagnoser, module, example)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -94,12 +112,20 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
         "input": {"name": "features", "shape": ["batch", F], "dtype": "float64", "units": "feature units (raw)"},
         "outputs": {"logits": str(module.dtype).replace("torch.", ""), "posteriors": str(module.dtype).replace("torch.", "")},
         "torchscript": str(ts_path), "onnx": str(onnx_path), "opset": int(opset),
-        "scaler": {"xmin": diagnoser.scaler.xmin.tolist(), "xmax": diagnoser.scaler.xmax.tolist(), "clip": diagnoser.scaler.clip},
+        "scaler": _scaler_info(diagnoser.scaler),
     }
     if check_features is not None:
         info["check"] = verify(diagnoser, ts_path, onnx_path, check_features)
     (out_dir / "export.json").write_text(json.dumps(info, indent=2))
     return info
+
+
+def _scaler_info(sc) -> dict:
+    """export.json's ``scaler``: min-max ``{xmin, xmax, clip}`` as before, z-score ``{kind, mean, std, clip}``."""
+    if isinstance(sc, ZScoreScaler):
+        return {"kind": "zscore", "mean": sc.mean.tolist(), "std": torch.clamp(sc.std, min=sc.eps).tolist(),
+                "clip": sc.clip}
+    return {"xmin": sc.xmin.tolist(), "xmax": sc.xmax.tolist(), "clip": sc.clip}
 
 
 def check_diagnoser(diagnoser: Diagnoser, module: DeployedDiagnoser, example: torch.Tensor) -> None:
@@ -115,7 +141,7 @@ def check_diagnoser(diagnoser: Diagnoser, module: DeployedDiagnoser, example: to
     if logits.shape[-1] != len(names):
         raise ValueError(f"{where}: the network has {logits.shape[-1]} outputs but {len(names)} class names "
                          f"({', '.join(map(str, names)) or 'none'}); refusing to export it")
-    tensors = {"scaler xmin": module.xmin, "scaler span": module.span,
+    tensors = {"scaler offset": module.offset, "scaler scale": module.scale,
                **{f"model {k}": v for k, v in diagnoser.model.state_dict().items()}}
     for name, t in tensors.items():
         if t.is_floating_point() and not bool(torch.isfinite(t).all()):

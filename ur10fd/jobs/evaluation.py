@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Sequence
@@ -18,8 +19,11 @@ from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.io import plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.jobs.training import _per_class_auc
-from ur10fd.learn.data import plant_dataset, stratified_split
+from ur10fd.learn import windows
+from ur10fd.learn.data import stratified_split
 from ur10fd.learn.metrics import roc_curves
+from ur10fd.sim.faults import joint_mask
+from ur10fd.sim.testsets import make_test_set
 
 #: Scenario keys that are not inside a component group.
 SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed")
@@ -38,7 +42,7 @@ def scenario_config(eval_cfg: DictConfig, diag, overrides: Sequence[str]) -> Dic
     """The checkpoint's training config (unresolved, so that ``fault_deg=`` still feeds the fault;
     the study's training defaults for its exported network) with the scenario keys and groups of
     ``overrides`` taken from the composed evaluation config."""
-    source = diag.config_source or diag.config
+    source = None if diag is None else (diag.config_source or diag.config)
     base = OmegaConf.create(upgrade_config(source) if source else
                             OmegaConf.to_container(compose_config("train"), resolve=False))
     ev = OmegaConf.to_container(eval_cfg, resolve=False)
@@ -68,8 +72,10 @@ def check_servable(diag, scen: DictConfig, robot) -> None:
 
 
 def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
-    """Score a checkpoint (or the exported network) on a scenario: the checkpoint's own, with the
-    scenario keys of ``overrides`` (the command line's) changed; writes metrics.json and figures."""
+    """Score a diagnoser on a scenario: a checkpoint (or the exported network) on its own
+    scenario with the scenario keys of ``overrides`` (the command line's) changed, or a baseline
+    (``checkpoint=bayes`` / ``ls``) built for that scenario; over the configured motion or every
+    motion of ``test_set``, per sample or over causal windows; writes metrics.json and figures."""
     from ur10fd.io.checkpoint import load_diagnoser
 
     validate_eval(cfg)
@@ -77,29 +83,44 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_flush_denormal(True)
-    diag = load_diagnoser(cfg.checkpoint, cfg.which)
-    if cfg.which == "last" and diag.kind != "checkpoint":
-        raise ValueError(f"which=last needs a ur10fd last.pt checkpoint: {diag.source} is an exported network with one set of weights")
+    baseline = is_baseline(cfg.checkpoint)
+    diag = None if baseline else load_diagnoser(cfg.checkpoint, cfg.which)
+    if cfg.which == "last" and (baseline or diag.kind != "checkpoint"):
+        raise ValueError(f"which=last needs a ur10fd last.pt checkpoint: {cfg.checkpoint} has one set of weights")
     changed = sorted({o.split("=", 1)[0].lstrip("+~") for o in overrides} & _scenario_keys(overrides))
-    if cfg.split == "test" and changed:
-        raise ValueError(f"split=test is the training run's own test split; with {', '.join(changed)} changed it is "
-                         "another scenario, not held-out data: use split=all")
+    if cfg.split == "test":
+        if changed:
+            raise ValueError(f"split=test is the training run's own test split; with {', '.join(changed)} changed it is "
+                             "another scenario, not held-out data: use split=all")
+        if cfg.test_set is not None or cfg.window != 1:
+            raise ValueError("split=test is a random subset of the training run's samples: test_set= and window= need "
+                             "split=all")
+        if baseline or diag.config is None:
+            raise ValueError("split=test needs a ur10fd checkpoint (this diagnoser has no recorded split); use split=all")
     scen = scenario_config(cfg, diag, overrides)
     check_keys(scen)
     sc = build_scenario(scen)
-    check_memory(scen, sc, sc.robot.dof + 1, "the evaluation data set")
     robot = sc.robot
-    check_servable(diag, scen, robot)
-    ds = plant_dataset(sc.plant(), sc.trajectory, sc.sample_hz, sc.features.name, seed=scen.seed)
-    if cfg.split == "test":
-        if diag.config is None:
-            raise ValueError("split=test needs a ur10fd checkpoint (the exported network has no recorded split); use split=all")
-        _, _, idx = stratified_split(ds.y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
+    if baseline:
+        diag = build_baseline(cfg.checkpoint, scen, robot, cfg.window)
     else:
-        idx = torch.arange(len(ds))
+        check_servable(diag, scen, robot)
+    motions = [sc.trajectory] if cfg.test_set is None else make_test_set(cfg.test_set, robot, cfg.test_motions,
+                                                                        cfg.test_seed)
+    for m in motions:
+        check_memory(scen, dataclasses.replace(sc, trajectory=m), sc.robot.dof + 1, "the evaluation data set")
     task = build("task", scen.task)
-    Y = task.targets(ds.mask[idx])
-    logits = diag.logits(ds.X[idx])
+    if cfg.split == "test":
+        # the training run's data set (ur10fd.learn.data.plant_dataset) and its test split
+        s = sc.plant().along(sc.trajectory, sc.sample_hz, _class_masks(robot.dof),
+                             torch.Generator().manual_seed(int(scen.seed)))
+        y = torch.arange(robot.dof + 1).repeat_interleave(len(s) // (robot.dof + 1))
+        _, _, idx = stratified_split(y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
+        logits = windows.log_posteriors(diag.diagnose(s.q_cmd_rad[idx], s.pose[idx], s.t_s[idx]))
+        Y = task.targets(s.mask[idx])
+    else:
+        logits, Y, Q = score_motions(diag, sc.plant(), motions, sc.sample_hz, cfg.window, int(scen.seed), task,
+                                     native_window=baseline)
     check_finite_logits(logits, diag.source)
     m = task.scores(logits, Y)
     names = task.output_names(robot.dof)
@@ -108,15 +129,20 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         "checkpoint": diag.source,
         "checkpoint_kind": diag.kind,
         "split": cfg.split,
+        "test_set": cfg.test_set,
+        "n_motions": len(motions),
+        "window": cfg.window,
         "scenario": {"freq": scen.freq, "fault_deg": scen.fault_deg,
                      "amplitude_deg": scen.disturbance.amplitude_deg, "disturbance_hz": scen.disturbance.freq_hz,
                      "onset_s": scen.onset_s, "robot": to_plain(scen.robot), "trajectory": to_plain(scen.trajectory),
                      "fault": to_plain(scen.fault), "measurement": to_plain(scen.measurement),
-                     "features": sc.features.name},
+                     "features": sc.features.name, "fault_text": sc.fault.describe(),
+                     "measurement_text": sc.measurement.describe()},
         "metrics": m,
         "per_class_recall": dict(zip(names, m["per_class_recall"])),
         "class_names": names,
-        "trained_on": None if diag.config is None else {k: diag.config.get(k) for k in
+        **({} if cfg.split == "test" or Y.ndim != 1 else {"by_conditioning": by_conditioning(robot, Q, logits, Y)}),
+        "trained_on": None if getattr(diag, "config", None) is None else {k: diag.config.get(k) for k in
                                                         ("freq", "fault_deg", "disturbance", "seed", "tag")},
         "config": to_plain(cfg),
         "output_dir": str(out_dir),
@@ -129,6 +155,109 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     result["wall_time_s"] = time.perf_counter() - t0
     write_json(out_dir / "metrics.json", result)
     return result
+
+
+def _class_masks(dof: int) -> torch.Tensor:
+    return torch.stack([joint_mask(c, dof) for c in range(dof + 1)])  # (C, dof): no fault, then each joint
+
+
+def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int, task,
+                  native_window: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    """Every class over every motion through the plant, one plant call and one diagnosis per
+    (motion, class) run (a fault drawn ``per: motion`` holds for the run; a window never spans two): (log-posteriors (M, C) of the rows with a full window,
+    targets (M,)). The plant's randomness is seeded by ``seed`` and the motion's index.
+    ``native_window``: the diagnoser windows itself (a baseline built with ``window``); otherwise
+    its per-sample log-posteriors are summed over the window (:mod:`ur10fd.learn.windows`)."""
+    masks = _class_masks(plant.dof)
+    out, targets, q_kept = [], [], []
+    for i, motion in enumerate(motions):
+        g = torch.Generator().manual_seed(seed * 1_000_003 + i)
+        for c in range(masks.shape[0]):  # one plant call per run: a fault drawn per motion holds for the run
+            s = plant.along(motion, sample_hz, masks[c:c + 1], g)
+            logp = windows.log_posteriors(diag.diagnose(s.q_cmd_rad, s.pose, s.t_s))
+            if not native_window:
+                logp = windows.causal_window(logp, window)
+            keep = windows.full_windows(len(s), window)
+            out.append(logp[keep])
+            targets.append(task.targets(s.mask[keep]))
+            q_kept.append(s.q_cmd_rad[keep])
+    return torch.cat(out), torch.cat(targets), torch.cat(q_kept)
+
+
+def by_conditioning(robot, q_cmd_rad: torch.Tensor, logits: torch.Tensor, y: torch.Tensor, bins: int = 5) -> dict:
+    """Accuracy by how well-conditioned the arm is: quantile bins of the smallest singular value
+    of the commanded configuration's 6 x dof pose Jacobian (mm/deg and deg/deg,
+    :func:`ur10fd.sim.jacobian.pose_jacobian`); small values are near a singularity."""
+    from ur10fd.sim.jacobian import pose_jacobian
+
+    sv = torch.cat([torch.linalg.svdvals(pose_jacobian(robot, q))[:, -1] for q in q_cmd_rad.split(65536)])
+    edges = torch.quantile(sv, torch.linspace(0, 1, bins + 1, dtype=torch.float64)) if len(sv) else torch.zeros(bins + 1)
+    which = (torch.bucketize(sv, edges[1:-1], right=True)).clamp(0, bins - 1)
+    right = logits.argmax(-1) == y
+    acc = [float(right[which == b].double().mean()) if bool((which == b).any()) else float("nan") for b in range(bins)]
+    return {"edges": edges.tolist(), "accuracy": acc, "n": [int((which == b).sum()) for b in range(bins)]}
+
+
+def is_baseline(name) -> bool:
+    from ur10fd.learn.baselines import BASELINES
+
+    return isinstance(name, str) and name in BASELINES
+
+
+def build_baseline(name: str, scen: DictConfig, robot, window: int):
+    """A model-based baseline for the scenario: it knows the arm, the noise and (``bayes``) the
+    fault size the scenario simulates; a scenario it cannot know exactly is refused in one line."""
+    from ur10fd.learn.baselines import make_baseline
+
+    noise = measurement_noise(scen.measurement)
+    params = {"position_mm": noise[0], "orientation_deg": noise[1], "window": window}
+    if name == "bayes":
+        params["fault_deg"] = known_fault_size(scen.fault)
+    else:  # ls: its no-fault threshold is half the fault size where that is known
+        try:
+            params["fault_deg"] = known_fault_size(scen.fault)
+        except ValueError:
+            pass
+    return make_baseline(name, robot, **params)
+
+
+def measurement_noise(node) -> tuple[float, float]:
+    """(position_mm, orientation_deg) sigmas of a measurement node whose noise is known exactly."""
+    kind = node.get("name")
+    if kind == "exact":
+        return 0.0, 0.0
+    if kind != "noisy":
+        raise ValueError(f"measurement={kind}: the baselines know only measurement=exact or noisy")
+    sp, sr = node.get("position_mm", 0.0), node.get("orientation_deg", 0.0)
+    for key, v in (("position_mm", sp), ("orientation_deg", sr)):
+        if not isinstance(v, (int, float)):
+            raise ValueError(f"measurement.{key}={v} is a range: a baseline needs one known noise level (a number)")
+    extras = [k for k in ("quantisation_deg",) if float(node.get(k, 0.0) or 0.0) != 0.0]
+    extras += [k for k in ("bias_mm", "bias_deg") if any(float(b) != 0.0 for b in (node.get(k) or ()))]
+    extras += [k for k in ("true_origin_mm",) if node.get(k)]
+    if extras:
+        raise ValueError(f"measurement.{extras[0]} is set: the baselines model Gaussian pose noise only "
+                         "(position_mm, orientation_deg); set it to 0 for a baseline")
+    return float(sp), float(sr)
+
+
+def known_fault_size(node) -> float:
+    """The one fault size a ``bayes`` baseline is told: ``offset`` without disturbance, or
+    ``range`` with ``size_deg=[s, s]``."""
+    kind = node.get("name")
+    if kind == "offset":
+        if float(node.get("amplitude_deg", 0.0)) != 0.0:
+            raise ValueError("checkpoint=bayes knows one constant fault size: the fault has a disturbance "
+                             "(disturbance.amplitude_deg > 0); the Bayes bound is for constant offsets")
+        return abs(float(node.offset_deg))
+    if kind == "range":
+        lo, hi = (float(v) for v in node.size_deg)
+        amp = [float(v) for v in (node.get("amplitude_deg") or [0.0, 0.0])]
+        if lo != hi or max(amp) != 0.0:
+            raise ValueError(f"checkpoint=bayes knows one constant fault size: give fault.size_deg=[s, s] without "
+                             f"disturbance, got size_deg={[lo, hi]}")
+        return lo
+    raise ValueError(f"checkpoint=bayes knows constant offsets only (fault=offset or range), got fault={kind}")
 
 
 def check_finite_logits(logits: torch.Tensor, source: str) -> None:
@@ -144,6 +273,19 @@ def check_finite_logits(logits: torch.Tensor, source: str) -> None:
 def validate_eval(cfg: DictConfig) -> None:
     """The evaluation keys' checks (the scenario is checked whole once the checkpoint's is known)."""
     if OmegaConf.is_missing(cfg, "checkpoint") or not cfg.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (study, a ur10fd .pt checkpoint or an exported .json)")
-    resolve_checkpoint(cfg.checkpoint)
+        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (a shipped model, bayes, ls, a ur10fd .pt "
+                         "checkpoint or an exported .json)")
+    if not is_baseline(cfg.checkpoint):
+        resolve_checkpoint(cfg.checkpoint)
+    windows.check_window(cfg.window)
+    if cfg.test_set is not None:
+        from ur10fd.sim.testsets import TEST_SETS
+
+        if cfg.test_set not in TEST_SETS:
+            raise ValueError(f"test_set={cfg.test_set!r} is not allowed: must be null (the scenario's trajectory) or one "
+                             f"of {', '.join(TEST_SETS.names())}")
+        if isinstance(cfg.test_motions, bool) or not 1 <= cfg.test_motions <= 1000:
+            raise ValueError(f"test_motions must be an integer in 1..1000, got {cfg.test_motions!r}")
+        if not 0 <= cfg.test_seed <= 9999:
+            raise ValueError(f"test_seed must be an integer in 0..9999, got {cfg.test_seed!r}")
     check_keys(cfg)

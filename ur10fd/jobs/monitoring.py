@@ -71,7 +71,8 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     # warm-up outside the measured loop: first calls page in code paths and buffers
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # overflows are counted in the loop
         for k in range(min(20, source.n)):
-            diag(source.step(k)[2], None)
+            _, q_cmd, pose, nominal = source.step(k)
+            diag(pose, nominal, q_cmd)
     trace = run_stream(source, diag, logic, realtime=cfg.realtime, on_sample=live)
     truth = source.truth()
     summary = summarise(trace, truth, onset if onset is not None else 0.0, hz)

@@ -294,13 +294,35 @@ def copy_figures(train: list[dict], evals: list[dict], out: Path, protocol: str 
     return written
 
 
-def write_report(runs: Path, out: Path, paper_path: Optional[Path] = DEFAULT_PAPER) -> list[Path]:
+#: What ``--only`` may name: the study's reproduction tables, or the any-motion study.
+REPORTS = ("study", "workspace")
+
+
+def write_report(runs: Path, out: Path, paper_path: Optional[Path] = DEFAULT_PAPER,
+                 only: Optional[str] = None) -> list[Path]:
+    """Every table the runs below ``runs`` make (``only``: just ``study``'s or ``workspace``'s)."""
+    from ur10fd.jobs.workspace_report import workspace_md
+
+    if only is not None and only not in REPORTS:
+        raise ValueError(f"--only {only!r} is not allowed: must be one of {', '.join(REPORTS)}")
     train, evals = load_runs(runs)
     if not train and not evals:
         raise ValueError(f"no completed metrics.json below {str(runs)!r}")
-    paper = json.loads(Path(paper_path).read_text()) if paper_path and Path(paper_path).is_file() else {}
+    # the any-motion study: evaluations over a named test set, and the workspace training runs
+    ws_evals = [e for e in evals if e.get("test_set")]
+    ws_train = [r for r in train if (r["config"].get("tag") or "") == "workspace"]
+    evals = [e for e in evals if not e.get("test_set")]
+    train = [r for r in train if (r["config"].get("tag") or "") != "workspace"]
     out.mkdir(parents=True, exist_ok=True)
     written = []
+    if ws_evals and only != "study":
+        (out / "workspace.md").write_text(workspace_md(ws_evals, ws_train))
+        written.append(out / "workspace.md")
+    if only == "workspace":
+        if not written:
+            raise ValueError(f"no evaluation over a test_set below {str(runs)!r}: nothing for workspace.md")
+        return written
+    paper = json.loads(Path(paper_path).read_text()) if paper_path and Path(paper_path).is_file() else {}
     main_tags = [t for t in _protocols(r["config"].get("tag") or "untagged" for r in train) if not t.startswith("seed_")]
     variant_tags = [t for t in _protocols(r["config"].get("tag") or "" for r in train) if t.startswith("seed_")]
     if train:
@@ -325,9 +347,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("runs", type=Path, help="folder holding the sweeps (every metrics.json below it is read)")
     ap.add_argument("--out", type=Path, default=Path("experiments"), help="where the tables go (default: experiments)")
     ap.add_argument("--paper", type=Path, default=DEFAULT_PAPER, help="the study's tables (paper_tables.json)")
+    ap.add_argument("--only", choices=REPORTS, default=None,
+                    help="only the study's tables (Tables V, VI ...) or only workspace.md")
     args = ap.parse_args(argv)
     try:
-        written = write_report(args.runs, args.out, args.paper)
+        written = write_report(args.runs, args.out, args.paper, args.only)
     except ValueError as exc:
         print(f"ur10fd.report: error: {exc}", file=sys.stderr)
         return 2

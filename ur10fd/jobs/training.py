@@ -25,6 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
 from ur10fd.config.build import (
+    Scenario,
     absolute_paths,
     as_config,
     build_learner,
@@ -32,19 +33,22 @@ from ur10fd.config.build import (
     sync_fault_knobs,
     upgrade_config,
 )
+from ur10fd.config.components import build
 from ur10fd.config.schema import TrainConfig, to_plain, validate
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.io.tensorboard import TensorBoardRun
 from ur10fd.jobs.entry import Interrupted, job_signals
 from ur10fd.learn.data import (
+    DataSet,
     FixedBatches,
     OnTheFlyBatches,
+    fit_draw,
     plant_dataset,
     stratified_split,
 )
 from ur10fd.learn.metrics import posteriors, roc_curves
-from ur10fd.learn.normalisation import MinMaxScaler
+from ur10fd.learn.normalisation import Scaler, scaler_from_state, scaler_kind
 from ur10fd.learn.trainer import Progress, Trainer
 
 log = logging.getLogger("ur10fd.train")
@@ -86,7 +90,8 @@ def _hparams(cfg: DictConfig) -> dict:
             "disturbance_hz": cfg.disturbance.freq_hz, "seed": cfg.seed, "features": cfg.features.name,
             "task": cfg.task.name, "model": cfg.model.name, "hidden": str(list(cfg.model.get("hidden", []))),
             "activation": cfg.model.get("activation", ""), "optim": cfg.optim.name, "lr": cfg.optim.get("lr", 0.0),
-            "source": cfg.data.source, "trajectory": cfg.trajectory.name, "robot": cfg.robot.urdf}
+            "source": cfg.data.source, "trajectory": cfg.trajectory.name, "robot": cfg.robot.urdf,
+            "scaler": cfg.scaler.name}
 
 
 def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
@@ -95,6 +100,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     cfg, ckpt = resolve_resume(cfg, overrides)
     if ckpt is not None:
         validate(cfg)  # the checkpoint's config with the new trainer.* values
+        _scaler_node(cfg, ckpt["scaler"])
     else:
         absolute_paths(cfg)
     sync_fault_knobs(cfg)
@@ -109,7 +115,8 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     sc = build_scenario(cfg)
     ds, (tr, va, te) = _split_data(cfg, sc)
     feats = sc.features
-    scaler = MinMaxScaler.from_state_dict(ckpt["scaler"]) if ckpt else MinMaxScaler(feature_names=feats.names).fit(ds.X[tr])
+    names = feats.feature_names(sc.robot.dof)
+    scaler = scaler_from_state(ckpt["scaler"]) if ckpt else _fit_scaler(cfg, sc, ds, tr, names)
     U = scaler(ds.X).to(torch.float32)
     learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
     Y = learner.task.targets(ds.mask)
@@ -148,7 +155,7 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
                 "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
                 "wall_time_s": time.perf_counter() - t0,
                 "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
-                "class_names": names, "feature_names": list(feats.names), "config": saver.plain_cfg,
+                "class_names": names, "feature_names": list(saver.static["feature_names"]), "config": saver.plain_cfg,
                 "output_dir": str(out_dir), "ur10fd_version": __version__,
             }
             _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y[te], m_val, m_test, names, out_dir)
@@ -175,7 +182,36 @@ def _split_data(cfg: DictConfig, sc) -> tuple:
     return ds, parts
 
 
-def _batch_source(cfg: DictConfig, sc, scaler: MinMaxScaler, U_train, Y_train, learner):
+#: The scaler kinds fitted on :func:`ur10fd.learn.data.fit_draw` (fresh motions) instead of the
+#: configured motion's train split when ``data.fresh_motions``: a standard deviation measured on one
+#: motion understates the spread of the joint-dependent features over the motions trained on (the
+#: min-max bounds stay the study's: the train split's, clipped).
+FIT_ON_DRAW = ("zscore",)
+
+
+def _fit_scaler(cfg: DictConfig, sc: Scenario, ds: DataSet, tr: torch.Tensor, names) -> Scaler:
+    """The configured scaler (``scaler/``), fitted on the train split; with ``data.fresh_motions``
+    and a kind of :data:`FIT_ON_DRAW`, on a deterministic draw of fresh motions from the batch
+    source's plant and seed stream (own generator, seed + 2: the source's batches, the model's
+    initialisation and a resume are untouched; a resume reloads the fitted scaler)."""
+    scaler = build("scaler", cfg.scaler, feature_names=tuple(names))
+    if cfg.data.source == "on_the_fly" and cfg.data.fresh_motions and cfg.scaler.name in FIT_ON_DRAW:
+        X = fit_draw(sc.plant(torch.float32), sc.trajectory, sc.features.name, seed=cfg.seed + 2, fresh_motions=True)
+        return scaler.fit(X)
+    return scaler.fit(ds.X[tr])
+
+
+def _scaler_node(cfg: DictConfig, state: dict) -> None:
+    """A resumed checkpoint's config without a ``scaler`` node (written before the group): the
+    node of the scaler it holds, so the run's new checkpoints and metrics name it."""
+    if OmegaConf.is_missing(cfg, "scaler"):
+        kind = scaler_kind(state)
+        node = {"name": kind, "eps": float(state.get("eps", 1e-9 if kind == "minmax" else 1e-6))}
+        node["clip"] = state.get("clip", True) if kind == "minmax" else state.get("clip")
+        cfg.scaler = node
+
+
+def _batch_source(cfg: DictConfig, sc, scaler: Scaler, U_train, Y_train, learner):
     """The trainer's batches: the fixed train split (the study's), or fresh plant samples."""
     batch_size = None if cfg.optim.full_batch else cfg.data.batch_size
     if cfg.data.n_batches and cfg.data.source == "fixed" and not cfg.optim.full_batch:
@@ -190,13 +226,14 @@ def _batch_source(cfg: DictConfig, sc, scaler: MinMaxScaler, U_train, Y_train, l
 class _Checkpoints:
     """Writes ``last.pt`` / ``best.pt``: everything a resume or a later experiment needs."""
 
-    def __init__(self, cfg: DictConfig, sc, learner, scaler: MinMaxScaler, source, ckpt_dir: Path):
+    def __init__(self, cfg: DictConfig, sc, learner, scaler: Scaler, source, ckpt_dir: Path):
         self.learner, self.scaler, self.source, self.dir = learner, scaler, source, ckpt_dir
         self.plain_cfg = to_plain(cfg)
         self.source_cfg = OmegaConf.to_container(cfg, resolve=False)  # fault_deg= etc. still feed the fault
-        self.static = {"feature_names": list(sc.features.names), "class_names": learner.task.output_names(sc.robot.dof),
+        self.static = {"feature_names": list(sc.features.feature_names(sc.robot.dof)),
+                       "class_names": learner.task.output_names(sc.robot.dof),
                        "robot": {"name": sc.robot.name, "dof": sc.robot.dof, "joint_names": sc.robot.joint_names}}
-        self.in_features = sc.features.dim
+        self.in_features = sc.features.dim_for(sc.robot.dof)
         self.trainer: Optional[Trainer] = None
         self.saved_epoch: Optional[int] = None  # the epoch of the last.pt this job wrote
 

@@ -17,7 +17,7 @@ import torch
 
 from ur10fd import _checks
 from ur10fd.learn.features import get_features
-from ur10fd.learn.normalisation import MinMaxScaler
+from ur10fd.learn.normalisation import Scaler
 from ur10fd.sim.faults import Fault, Offset, joint_mask
 from ur10fd.sim.kinematics import Robot, load_robot
 from ur10fd.sim.measurement import Measurement
@@ -73,8 +73,8 @@ def plant_dataset(plant: Plant, trajectory: Trajectory, sample_hz: float, featur
     s = plant.along(trajectory, sample_hz, masks, torch.Generator().manual_seed(int(seed)))
     T = len(s) // len(classes)
     y = torch.tensor(classes, dtype=torch.int64).repeat_interleave(T)
-    return DataSet(feats.compute(s.q_cmd_rad, s.pose, plant.robot), y, s.t_s, s.q_cmd_rad, feats.names,
-                   class_names(plant.dof), s.mask)
+    return DataSet(feats.compute(s.q_cmd_rad, s.pose, plant.robot), y, s.t_s, s.q_cmd_rad,
+                   feats.feature_names(plant.dof), class_names(plant.dof), s.mask)
 
 
 def scenario_dataset(trajectory: Trajectory, sample_hz: float, fault: Fault, robot: Optional[Robot] = None,
@@ -195,7 +195,7 @@ class OnTheFlyBatches(BatchSource):
     ``torch.set_num_threads``: no background thread (see docs/performance.md for why).
     """
 
-    def __init__(self, plant: Plant, trajectory: Trajectory, scaler: MinMaxScaler, feature: str = "pose_rpy",
+    def __init__(self, plant: Plant, trajectory: Trajectory, scaler: Scaler, feature: str = "pose_rpy",
                  batch_size: int = 1024, batches_per_epoch: int = 10, seed: int = 0, task=None,
                  chunk_batches: Optional[int] = None, fresh_motions: bool = False):
         self.plant, self.trajectory, self.scaler = plant, trajectory, scaler
@@ -215,7 +215,7 @@ class OnTheFlyBatches(BatchSource):
                 raise ValueError(f"chunk_batches must be <= {most} at batch_size={self.batch_size} (at most "
                                  f"MAX_CHUNK_SAMPLES={MAX_CHUNK_SAMPLES} samples a chunk), got {chunk_batches}")
         self.chunk_batches = chunk_batches
-        self.n_features, self.n_classes = self.features.dim, plant.dof + 1
+        self.n_features, self.n_classes = self.features.dim_for(plant.dof), plant.dof + 1
         self.task = task
         self._g = torch.Generator().manual_seed(int(seed))
 
@@ -231,8 +231,7 @@ class OnTheFlyBatches(BatchSource):
         """With ``fresh_motions``: a new motion of the trajectory's family, its seed drawn from the
         source's generator in [2^32, 2^62), a stream disjoint from the seeds a config names
         (below 2^32: the validation and test motions), so training never sees a held-out motion."""
-        seed = int(torch.randint(2 ** 32, 2 ** 62, (1,), generator=self._g))
-        return self.trajectory.resample(seed)
+        return _fresh_motion(self.trajectory, self._g)
 
     def __iter__(self) -> Iterator[tuple[torch.Tensor, torch.Tensor]]:
         B = self.batch_size
@@ -241,3 +240,34 @@ class OnTheFlyBatches(BatchSource):
             X, y = self.draw(k * B, self.next_motion() if self.fresh_motions else None)
             for i in range(0, k * B, B):  # contiguous row slices (views of the chunk)
                 yield X[i:i + B], y[i:i + B]
+
+
+def _fresh_motion(trajectory: Trajectory, g: torch.Generator) -> Trajectory:
+    seed = int(torch.randint(2 ** 32, 2 ** 62, (1,), generator=g))
+    return trajectory.resample(seed)
+
+
+#: :func:`fit_draw`'s default: samples, and samples per motion (one plant call each).
+FIT_DRAW_SAMPLES, FIT_DRAW_CHUNK = 32768, 1024
+
+
+def fit_draw(plant: Plant, trajectory: Trajectory, feature: str = "pose_rpy", seed: int = 0,
+             fresh_motions: bool = False, n: int = FIT_DRAW_SAMPLES, chunk: int = FIT_DRAW_CHUNK) -> torch.Tensor:
+    """Raw features (n, F) float64 distributed as :class:`OnTheFlyBatches` serves them (uniform
+    classes and times; with ``fresh_motions`` a new motion every ``chunk`` samples, seeds from the
+    same disjoint stream), from a generator of its own seeded with ``seed``: deterministic, and
+    no other generator is touched (a source's draws and a resume stay exactly as without it).
+    What a scaler is fitted on when the fixed data set's one motion does not represent the
+    training distribution (``scaler=zscore`` with ``data.fresh_motions``)."""
+    n, chunk = int(_checks.positive("n", n)), int(_checks.positive("chunk", chunk))
+    feats = get_features(feature)
+    if fresh_motions and not hasattr(trajectory, "resample"):
+        raise ValueError(f"fresh_motions=true needs a trajectory kind that makes new motions (random); "
+                         f"{type(trajectory).__name__} has one motion only")
+    g = torch.Generator().manual_seed(int(seed))
+    parts = []
+    for i in range(0, n, chunk):
+        traj = _fresh_motion(trajectory, g) if fresh_motions else trajectory
+        s = plant.draw(traj, min(chunk, n - i), g)
+        parts.append(feats.compute(s.q_cmd_rad, s.pose, plant.robot).to(torch.float64))
+    return torch.cat(parts)

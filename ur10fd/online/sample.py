@@ -11,45 +11,171 @@ import torch
 from ur10fd.io.checkpoint import Diagnoser
 from ur10fd.learn.features import FeatureKind, get_features
 from ur10fd.learn.models import ACTIVATIONS, FeedForward
+from ur10fd.learn.normalisation import MinMaxScaler, ZScoreScaler
 from ur10fd.sim.fk import SampleKinematics  # noqa: F401 (the per-sample kinematics, re-exported)
 from ur10fd.sim.kinematics import Robot
+
+#: The feature kinds the NumPy fast path computes itself.
+FAST_FEATURES = ("pose_rpy", "residual")
+_DEG = 180.0 / math.pi
+_TINY = float(np.finfo(np.float64).tiny)
 
 
 # --------------------------------------------------------------------------------------------
 # Per-sample kinematics, features, normalisation, network, posteriors
 # --------------------------------------------------------------------------------------------
-def _numpy_activation(name: str) -> Optional[Callable[[np.ndarray], None]]:
-    """In-place NumPy version of a model activation, or None if there is none here."""
+def _ndtr():
+    """A NumPy ufunc for the standard normal CDF ``(1 + erf(x / sqrt 2)) / 2`` (SciPy's, when
+    installed), or None."""
+    try:
+        from scipy.special import ndtr
+    except ImportError:  # SciPy is optional: GELU then runs through torch on the buffer
+        return None
+    return ndtr
+
+
+def _numpy_activation(name: str) -> Optional[Callable[[np.ndarray, np.ndarray], None]]:
+    """In-place NumPy version ``act(h, tmp)`` of a model activation (``tmp``: a scratch buffer of
+    h's size), or None if there is none here."""
     if name == "tanh":
-        return lambda h: np.tanh(h, out=h)
+        return lambda h, tmp: np.tanh(h, out=h)
     if name == "relu":
-        return lambda h: np.maximum(h, 0, out=h)
+        return lambda h, tmp: np.maximum(h, 0, out=h)
     if name == "sigmoid":
-        def sigmoid(h):
+        def sigmoid(h, tmp):
             np.negative(h, out=h)
             np.exp(h, out=h)
             h += 1
             np.reciprocal(h, out=h)
         return sigmoid
+    if name == "silu":  # x / (1 + exp(-x)), as torch
+        def silu(h, tmp):
+            np.negative(h, out=tmp)
+            np.exp(tmp, out=tmp)
+            tmp += 1
+            h /= tmp
+        return silu
+    if name == "gelu":  # the exact GELU (torch's default): x Phi(x) = x / 2 (1 + erf(x / sqrt 2))
+        ndtr = _ndtr()
+        if ndtr is None:
+            def gelu_torch(h, tmp):
+                np.copyto(h, torch.nn.functional.gelu(torch.from_numpy(h)).numpy())
+            return gelu_torch
+
+        def gelu(h, tmp):
+            ndtr(h, out=tmp)
+            h *= tmp
+        return gelu
     return None
 
 
-class SampleDiagnoser:
-    """Pose -> features -> min-max with the training bounds -> network -> posteriors, for one
-    sample. ``__call__(pose (4, 4), nominal=None)`` returns ``(posteriors (C,), features (F,),
-    scaled features (F,))``, NumPy views of internal buffers (valid until the next call).
+def _affine_scaler(scaler) -> Optional[tuple[np.ndarray, np.ndarray, Optional[tuple[float, float]]]]:
+    """A scaler as ``u = (f - offset) / scale`` then clipped to ``(lo, hi)`` (or not), float64,
+    exactly the arithmetic of its ``transform`` on float64 features; None for another kind."""
+    if isinstance(scaler, MinMaxScaler):
+        span = torch.clamp(scaler.xmax - scaler.xmin, min=scaler.eps)
+        return scaler.xmin.numpy().astype(np.float64), span.numpy().astype(np.float64), (0.0, 1.0) if scaler.clip else None
+    if isinstance(scaler, ZScoreScaler):
+        std = torch.clamp(scaler.std, min=scaler.eps)
+        clip = None if scaler.clip is None else (-scaler.clip, scaler.clip)
+        return scaler.mean.numpy().astype(np.float64), std.numpy().astype(np.float64), clip
+    return None
 
-    ``fast`` (default): ``pose_rpy`` features and a :class:`FeedForward` network on NumPy buffers,
-    in the network's dtype; anything else, or ``fast=False``, runs the package's batched stage
-    functions on a batch of one. The fast path is checked against the batched one at construction.
+
+#: Entries of a folded constant at most this large are rounding residue of an exact zero (as in
+#: ur10fd.sim.fk); the compiled chain skips them (a pose changes by less than 1e-15).
+_CHAIN_ZERO = 1e-15
+
+
+class _ChainEmitter:
+    """Straight-line Python for a product of linear forms: an entry is ``(coef, vars)`` (a
+    constant, or a constant times one variable) until a sum or a product of variables needs a
+    temporary, which is emitted as one line."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def entry(self, terms: list) -> tuple:
+        acc: dict = {}
+        for coef, names in terms:
+            if abs(coef) > _CHAIN_ZERO:
+                acc[names] = acc.get(names, 0.0) + coef
+        kept = [(c, v) for v, c in acc.items() if abs(c) > _CHAIN_ZERO]
+        if not kept:
+            return (0.0, ())
+        if len(kept) == 1 and len(kept[0][1]) <= 1:
+            return kept[0]
+        name = f"t{len(self.lines)}"
+        self.lines.append(f"    {name} = " + " + ".join(self._term(c, v) for c, v in kept))
+        return (1.0, (name,))
+
+    @staticmethod
+    def _term(c: float, names: tuple) -> str:
+        if not names:
+            return repr(float(c))
+        f = "*".join(names)
+        return f if c == 1.0 else f"-{f}" if c == -1.0 else f"{float(c)!r}*{f}"
+
+
+def compile_chain(consts64: torch.Tensor) -> Callable[[list, list], tuple]:
+    """The forward kinematics ``C_0 Rz(q_1) C_1 ... Rz(q_n) C_n`` of folded float64 constants
+    (``Robot.folded_transforms``) as one generated Python function ``fk(cos, sin)`` -> the pose's
+    rows 0-2 as 12 floats, row-major: straight-line arithmetic on floats, the exact zeros and
+    unit factors of the constants (a UR arm's are mostly permutations) folded away. The same
+    product as :class:`SampleKinematics` in a few microseconds instead of a dozen NumPy calls."""
+    C = consts64.to(torch.float64).numpy()
+    dof = C.shape[0] - 1
+    em = _ChainEmitter()
+
+    def times(e, coef, var=None):
+        return (e[0] * coef, e[1] + ((var,) if var else ()))
+
+    A = [[(float(C[0, r, j]), ()) for j in range(4)] for r in range(3)]
+    for i in range(dof):
+        c, s = f"c{i}", f"s{i}"
+        B = [[em.entry([times(a[0], 1.0, c), times(a[1], 1.0, s)]),  # T Rz(q): columns 0 and 1 turn
+              em.entry([times(a[1], 1.0, c), times(a[0], -1.0, s)]), a[2], a[3]] for a in A]
+        K = C[i + 1]
+        A = [[em.entry([times(b[k], float(K[k, j])) for k in range(3)] + ([b[3]] if j == 3 else []))
+              for j in range(4)] for b in B]  # T C_i (rows 0-2 of a rigid transform)
+    unpack = [f"    {', '.join(f'{x}{i}' for i in range(dof))}{',' if dof == 1 else ''} = {x}" for x in ("c", "s")]
+    out = ", ".join(_ChainEmitter._term(*A[r][j]) for r in range(3) for j in range(4))
+    src = "\n".join(["def fk(c, s):", *unpack, *em.lines, f"    return ({out})"])
+    namespace: dict = {}
+    exec(compile(src, "<ur10fd.online.sample.compile_chain>", "exec"), namespace)  # noqa: S102 (our own numbers only)
+    return namespace["fk"]
+
+
+class SampleDiagnoser:
+    """Pose -> features -> the training scaler -> network -> posteriors, for one sample.
+    ``__call__(pose (4, 4), nominal=None, q_cmd=None)`` returns ``(posteriors (C,), features (F,),
+    scaled features (F,))``, NumPy views of internal buffers (valid until the next call).
+    ``nominal``: the nominal pose (FK of ``q_cmd``) of a residual feature kind; given ``q_cmd``
+    only, it is computed here (the fast path: ``robot``'s chain compiled by :func:`compile_chain`,
+    fused with the features; otherwise :class:`SampleKinematics`), so a source need not
+    (:attr:`computes_nominal`).
+
+    ``fast`` (default): ``pose_rpy`` or ``residual`` features, a ``minmax`` or ``zscore`` scaler
+    and a :class:`FeedForward` network on NumPy buffers, in the network's dtype; anything else, or
+    ``fast=False``, runs the package's batched stage functions on a batch of one. The fast path is
+    checked against the batched one at construction (residual features on random commanded
+    joints and a measured pose perturbed off the nominal one).
+    ``robot``: the arm (default the diagnoser's, :attr:`Diagnoser.robot`).
     """
 
     def __init__(self, diagnoser: Diagnoser, fast: bool = True, check: bool = True, robot: Optional[Robot] = None):
         self.diagnoser = diagnoser
-        self.robot = robot
         self.features: FeatureKind = get_features(diagnoser.feature)
-        self.n_features = self.features.dim
-        self.n_classes = len(diagnoser.class_names) or diagnoser.robot_dof + 1
+        self.dof = diagnoser.robot_dof
+        if robot is not None and robot.dof != self.dof:
+            raise ValueError(f"robot {robot.name!r} has {robot.dof} joints but {diagnoser.source} diagnoses {self.dof}")
+        self.robot = robot
+        if self.robot is None and self.features.needs_nominal:
+            self.robot = diagnoser.robot  # the trained arm: the nominal poses are its FK
+        self._kin: Optional[SampleKinematics] = None
+        self.feature_names = self.features.feature_names(self.dof)
+        self.n_features = len(self.feature_names)
+        self.n_classes = len(diagnoser.class_names) or self.dof + 1
         model = diagnoser.model
         self.dtype = next(model.parameters()).dtype
         with torch.no_grad():  # the model's own sizes, before buffers are laid out for them
@@ -62,14 +188,14 @@ class SampleDiagnoser:
             raise ValueError(f"{diagnoser.source}: the model has {out.shape[-1]} outputs but {self.n_classes} classes")
         np_dtype = np.float64 if self.dtype == torch.float64 else np.float32
         self._f = np.empty(self.n_features)
-        scaler = diagnoser.scaler
-        self._xmin = scaler.xmin.numpy().astype(np.float64)
-        self._span = torch.clamp(scaler.xmax - scaler.xmin, min=scaler.eps).numpy().astype(np.float64)
-        self._clip = scaler.clip
         self._u64 = np.empty(self.n_features)
-        self.fast = bool(fast) and self._fast_supported(model)
+        affine = _affine_scaler(diagnoser.scaler)
+        self.fast = bool(fast) and affine is not None and self._fast_supported(model)
         if self.fast:
+            self._offset, self._scale, self._clip = affine
             self._np_dtype = np_dtype
+            if self.features.name == "residual":  # the nominal pose: the chain compiled to straight-line floats
+                self._fk = compile_chain(self.robot.folded_transforms)
             self._u = np.empty(self.n_features, dtype=np_dtype)
             self._gain = model.in_gain.detach().numpy().astype(np_dtype)
             self._bias = model.in_bias.detach().numpy().astype(np_dtype)
@@ -78,12 +204,13 @@ class SampleDiagnoser:
             self._W = [lin.weight.detach().numpy().astype(np_dtype).copy() for lin in linears]
             self._b = [lin.bias.detach().numpy().astype(np_dtype).copy() for lin in linears]
             self._h = [np.empty(w.shape[0], dtype=np_dtype) for w in self._W]
+            self._tmp = [np.empty(w.shape[0], dtype=np_dtype) for w in self._W]
             self._p = np.empty(self.n_classes, dtype=np_dtype)
         if check:
             self._self_check()
 
     def _fast_supported(self, model) -> bool:
-        if self.features.name != "pose_rpy" or not isinstance(model, FeedForward):
+        if self.features.name not in FAST_FEATURES or not isinstance(model, FeedForward):
             return False
         if _numpy_activation(model.activation) is None:
             return False
@@ -91,23 +218,44 @@ class SampleDiagnoser:
         allowed = (torch.nn.Linear, ACTIVATIONS[model.activation], torch.nn.Dropout)
         return all(k in allowed for k in kinds)
 
-    def __call__(self, pose: np.ndarray, nominal: Optional[np.ndarray] = None):
+    def nominal(self, q_cmd: np.ndarray) -> np.ndarray:
+        """The nominal pose (4, 4) of ``q_cmd`` (a view of an internal buffer)."""
+        if self._kin is None:
+            if self.robot is None:
+                raise ValueError(f"feature kind {self.features.name!r} needs the robot for the nominal pose")
+            self._kin = SampleKinematics(self.robot)
+        return self._kin(np.asarray(q_cmd, dtype=np.float64))
+
+    @property
+    def computes_nominal(self) -> bool:
+        """Whether a call computes the nominal pose itself from ``q_cmd`` (the fast residual path:
+        its own FK, fused with the features), so a source need not hand it over."""
+        return self.fast and self.features.needs_nominal
+
+    def __call__(self, pose: np.ndarray, nominal: Optional[np.ndarray] = None, q_cmd: Optional[np.ndarray] = None):
+        if self.features.needs_q_cmd and q_cmd is None:
+            raise ValueError(f"feature kind {self.features.name!r} needs the commanded joints q_cmd")
         if not self.fast:
-            return self._batched(pose, nominal)
+            if self.features.needs_nominal and nominal is None:
+                nominal = self.nominal(q_cmd)
+            return self._batched(pose, nominal, q_cmd)
         f = self._f
-        # pose_rpy: [x, y, z] mm and ZYX [roll, pitch, yaw] deg (ur10fd.learn.features.zyx_euler_deg)
-        f[0] = pose[0, 3] * 1000.0
-        f[1] = pose[1, 3] * 1000.0
-        f[2] = pose[2, 3] * 1000.0
-        r00, r10, r20 = pose[0, 0], pose[1, 0], pose[2, 0]
-        f[3] = math.degrees(math.atan2(pose[2, 1], pose[2, 2]))
-        f[4] = math.degrees(math.atan2(-r20, math.sqrt(r00 * r00 + r10 * r10)))
-        f[5] = math.degrees(math.atan2(r10, r00))
+        if self.features.name == "pose_rpy":
+            # pose_rpy: [x, y, z] mm and ZYX [roll, pitch, yaw] deg (ur10fd.learn.features.zyx_euler_deg)
+            f[0] = pose[0, 3] * 1000.0
+            f[1] = pose[1, 3] * 1000.0
+            f[2] = pose[2, 3] * 1000.0
+            r00, r10, r20 = pose[0, 0], pose[1, 0], pose[2, 0]
+            f[3] = math.degrees(math.atan2(pose[2, 1], pose[2, 2]))
+            f[4] = math.degrees(math.atan2(-r20, math.sqrt(r00 * r00 + r10 * r10)))
+            f[5] = math.degrees(math.atan2(r10, r00))
+        else:
+            self._residual(pose, nominal, q_cmd)
         u64 = self._u64
-        np.subtract(f, self._xmin, out=u64)
-        np.divide(u64, self._span, out=u64)
-        if self._clip:
-            np.clip(u64, 0.0, 1.0, out=u64)
+        np.subtract(f, self._offset, out=u64)
+        np.divide(u64, self._scale, out=u64)
+        if self._clip is not None:
+            np.clip(u64, self._clip[0], self._clip[1], out=u64)
         v = self._u  # the network's input map, in its dtype
         v[:] = u64
         v *= self._gain
@@ -118,7 +266,7 @@ class SampleDiagnoser:
             np.dot(W, x, out=h)
             h += b
             if i < last:
-                self._act(h)
+                self._act(h, self._tmp[i])
             x = h
         p = self._p
         np.subtract(x, x.max(), out=p)
@@ -127,34 +275,83 @@ class SampleDiagnoser:
         # the scaled features are returned before the input map (u64 holds them)
         return p, f, u64
 
+    def _residual(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: np.ndarray) -> None:
+        """``residual`` into ``self._f``, on Python floats: the nominal pose (given, or the compiled
+        FK of the commanded joints, :func:`compile_chain`), p_meas - p_nom mm,
+        rotvec(R_meas R_nom^T) deg, sin q, cos q (the arithmetic of
+        ur10fd.learn.features.residual and rotvec, per sample)."""
+        q = q_cmd.tolist() if isinstance(q_cmd, np.ndarray) else [float(v) for v in q_cmd]
+        sin, cos = [math.sin(v) for v in q], [math.cos(v) for v in q]
+        if nominal is None:
+            a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = self._fk(cos, sin)
+        else:
+            (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23) = nominal[:3].tolist()
+        (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23) = pose[:3].tolist()
+        # R = R_meas R_nom^T
+        r00, r01, r02 = p00 * a00 + p01 * a01 + p02 * a02, p00 * a10 + p01 * a11 + p02 * a12, p00 * a20 + p01 * a21 + p02 * a22
+        r10, r11, r12 = p10 * a00 + p11 * a01 + p12 * a02, p10 * a10 + p11 * a11 + p12 * a12, p10 * a20 + p11 * a21 + p12 * a22
+        r20, r21, r22 = p20 * a00 + p21 * a01 + p22 * a02, p20 * a10 + p21 * a11 + p22 * a12, p20 * a20 + p21 * a21 + p22 * a22
+        vx, vy, vz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
+        s = math.sqrt(vx * vx + vy * vy + vz * vz)
+        c = 0.5 * (r00 + r11 + r22 - 1.0)
+        theta = math.atan2(s, c)
+        if c >= 0:
+            k = theta / s if s > 0 else 1.0
+            rx, ry, rz = vx * k * _DEG, vy * k * _DEG, vz * k * _DEG
+        else:  # beyond 90 deg: the axis from the symmetric part (R + R^T) / 2 - c I (as rotvec)
+            d = (r00 - c, r11 - c, r22 - c)
+            j = d.index(max(d))
+            col = ((d[0], 0.5 * (r01 + r10), 0.5 * (r02 + r20)), (0.5 * (r01 + r10), d[1], 0.5 * (r12 + r21)),
+                   (0.5 * (r02 + r20), 0.5 * (r12 + r21), d[2]))[j]
+            k = theta / math.sqrt(max(d[j], _TINY) * (1.0 - c))
+            if col[0] * vx + col[1] * vy + col[2] * vz < 0:
+                k = -k
+            rx, ry, rz = col[0] * k * _DEG, col[1] * k * _DEG, col[2] * k * _DEG
+        self._f[:] = [(p03 - a03) * 1000.0, (p13 - a13) * 1000.0, (p23 - a23) * 1000.0, rx, ry, rz, *sin, *cos]
+
     @torch.no_grad()
-    def _batched(self, pose: np.ndarray, nominal: Optional[np.ndarray]):
+    def _batched(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: Optional[np.ndarray] = None):
         P = torch.from_numpy(np.asarray(pose, dtype=np.float64))[None]
         N = None if nominal is None else torch.from_numpy(np.asarray(nominal, dtype=np.float64))[None]
-        X = self.features(P, N)
+        Q = None if q_cmd is None else torch.from_numpy(np.asarray(q_cmd, dtype=np.float64))[None]
+        X = self.features(P, N, Q)
         U = self.diagnoser.scaler(X)
         post = torch.softmax(self.diagnoser.model(U.to(self.dtype)), -1)[0]
         return post.numpy(), X[0].numpy(), U[0].numpy()
 
-    def _self_check(self, n: int = 32) -> None:
-        """The per-sample path equals the batched stages on random poses near the trained ones."""
-        from ur10fd.learn.data import default_robot
+    def _check_robot(self) -> Optional[Robot]:
+        if self.robot is not None:
+            return self.robot
+        try:
+            return self.diagnoser.robot
+        except ValueError:  # the trained arm's URDF is not here: a pose-only kind runs unchecked, as before
+            return None
 
-        robot = self.robot or (default_robot() if self.diagnoser.robot_dof == 6 else None)
+    def _self_check(self, n: int = 32) -> None:
+        """The per-sample path equals the batched stages on random commanded joints and measured
+        poses perturbed off their nominal poses (a few mm, up to about a degree)."""
+        robot = self._check_robot()
         if robot is None:
             return
+        from ur10fd.sim.rotations import rotvec_to_matrix
+
         g = torch.Generator().manual_seed(1)
         q = (torch.rand(n, robot.dof, generator=g, dtype=torch.float64) - 0.5) * 2 * math.pi
-        T = robot.fk(q)
+        nominal = robot.fk(q)
+        delta = torch.zeros(n, 4, 4, dtype=torch.float64)
+        delta[:, :3, :3] = rotvec_to_matrix((torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.03)
+        delta[:, :3, 3] = (torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.01
+        delta[:, 3, 3] = 1.0
+        T = delta @ nominal  # measured: off the nominal pose in the base frame
         with torch.no_grad():
-            nominal = T if self.features.needs_nominal else None
-            X = self.features(T, nominal)
+            X = self.features(T, nominal, q)
             ref = torch.softmax(self.diagnoser.model(self.diagnoser.scaler(X).to(self.dtype)), -1).to(torch.float64)
         tol = 1e-12 if self.dtype == torch.float64 else 1e-5
         err = 0.0
         for k in range(n):
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # an overflow: compared below
-                p, f, _ = self(T[k].numpy(), None if nominal is None else nominal[k].numpy())
+                # every other sample without its nominal pose: the call computes it (the fast path's own FK)
+                p, f, _ = self(T[k].numpy(), None if k % 2 else nominal[k].numpy(), q[k].numpy())
             r = ref[k].numpy()
             finite = np.isfinite(p)
             if (finite != np.isfinite(r)).any() or not np.isfinite(f).all():
@@ -168,5 +365,3 @@ class SampleDiagnoser:
         if not err <= tol:
             raise RuntimeError(f"per-sample diagnosis differs from the batched stages by {err:.3g} (> {tol}); "
                                "run with fast=False and report it")
-
-

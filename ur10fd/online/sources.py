@@ -52,7 +52,8 @@ class ScenarioSource:
         return truth_labels(self.mask, self.t_s, self.plant.fault.onset_s)
 
     def step(self, k: int):
-        """Sample k: (t_s, commanded joints (dof,) rad, measured pose (4, 4), nominal pose or None)."""
+        """Sample k: (t_s, commanded joints (dof,) rad, measured pose (4, 4), nominal pose (the FK of
+        the commanded joints, when ``needs_nominal``) or None)."""
         q_cmd = self._q_cmd[k]
         nominal = self.kin(q_cmd).copy() if self.needs_nominal else None
         return self.t_s[k], q_cmd, self._pose[k], nominal
@@ -80,8 +81,10 @@ class PoseLogSource:
         return truth_labels(joint_mask(self._truth_joints, self.dof), self.t_s, self._onset)
 
     def step(self, k: int):
+        """As :meth:`ScenarioSource.step`; without a robot no nominal pose (the diagnoser then
+        computes it from the commanded joints)."""
         q = self._q[k]
-        nominal = self.kin(q).copy() if self.needs_nominal else None
+        nominal = self.kin(q).copy() if self.needs_nominal and self.kin is not None else None
         return self.t_s[k], q, self._pose[k], nominal
 
 

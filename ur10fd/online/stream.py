@@ -47,11 +47,12 @@ def run_stream(source, diag: SampleDiagnoser, decision: DecisionLogic, realtime:
     a class) and the loop goes on; :func:`summarise` counts them (``diagnosis_failures``).
     """
     n, dof, F, C = source.n, source.dof, diag.n_features, diag.n_classes
-    source.needs_nominal = diag.features.needs_nominal
+    # the source hands over the nominal pose unless the diagnoser computes it (its fast residual path)
+    source.needs_nominal = diag.features.needs_nominal and not getattr(diag, "computes_nominal", False)
     tr = Trace(np.asarray(source.t_s[:n], dtype=np.float64), np.empty((n, dof)), np.empty((n, F)), np.empty((n, F)),
                np.empty((n, C)), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64),
                np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64),
-               feature_names=tuple(diag.features.names), class_names=list(diag.diagnoser.class_names))
+               feature_names=tuple(diag.features.feature_names(dof)), class_names=list(diag.diagnoser.class_names))
     decision.reset()
     clock = time.perf_counter_ns
     start = clock()
@@ -66,6 +67,7 @@ def run_stream(source, diag: SampleDiagnoser, decision: DecisionLogic, realtime:
 def _loop(source, diag, decision, tr: Trace, realtime: bool, on_sample, start: int) -> None:
     clock = time.perf_counter_ns
     t_stamps, n, late = tr.t_s, tr.t_s.shape[0], 0
+    with_q = diag.features.needs_q_cmd or diag.features.needs_nominal  # residual kinds: the commanded joints too
     for k in range(n):
         if realtime:
             # a paced loop runs each sample on caches that other processes used while it slept:
@@ -77,7 +79,7 @@ def _loop(source, diag, decision, tr: Trace, realtime: bool, on_sample, start: i
         a = clock()
         t, q_cmd, pose, nominal = source.step(k)
         b = clock()
-        post, f, u = diag(pose, nominal)
+        post, f, u = diag(pose, nominal, q_cmd) if with_q else diag(pose, nominal)
         pred = int(post.argmax())
         d = decision.update(post, pred)
         if d == DIAGNOSIS_FAILED:

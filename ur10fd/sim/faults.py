@@ -1,9 +1,14 @@
 """Fault-injection stage: commanded joint angles -> actual (faulted) joint angles.
 
-A fault kind is a registered :class:`Fault` whose ``delta_deg(t_s)`` is the angle error in
-degrees added to every faulty joint at times ``t_s``. ``offset`` is the study's fault: a constant
-offset plus an optional ``A sin(2 pi f t)`` disturbance, from ``onset_s`` on. Drift and
-intermittent faults are further kinds.
+A fault kind is a registered :class:`Fault` whose ``delta_deg(t_s, generator)`` is the angle
+error in degrees added to every faulty joint at times ``t_s``. ``offset`` is the study's fault: a
+constant offset plus an optional ``A sin(2 pi f t)`` disturbance, from ``onset_s`` on (it draws
+nothing). ``range`` draws its size, sign and disturbance from ranges, per sample or per motion,
+from the generator the plant passes in; ``drift`` is a slow ramp.
+
+A *motion* is one call of the plant (:meth:`ur10fd.sim.plant.Plant.run`, ``along`` or ``draw``,
+hence one ``delta_deg`` call): ``range`` with ``per: motion`` draws once per call, the same fault
+for every row of it (every class of ``along``, every sample of one on-the-fly chunk).
 
 Labels: 0 = no fault, j = joint j (1-based) faulty. Several faulty joints at once are a boolean
 mask (..., dof); a single-label class exists only where at most one joint is faulty.
@@ -13,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence, Union
+from typing import Optional, Sequence, Union
 
 import torch
 
@@ -23,13 +28,23 @@ from ur10fd.registry import Registry
 FAULT_KINDS: Registry = Registry("fault kind")
 
 
+def _onset(onset_s: float) -> str:
+    return f", from {onset_s:g} s" if onset_s > 0 else ""
+
+
+def _span(lo_hi, unit: str) -> str:
+    lo, hi = lo_hi
+    return f"{lo:g} {unit}" if lo == hi else f"{lo:g}..{hi:g} {unit}"
+
+
 class Fault:
-    """Base of a fault kind: ``delta_deg(t_s)`` is the angle error (degrees, t_s's shape, float64)
-    added to every faulty joint; it is zero before ``onset_s``."""
+    """Base of a fault kind: ``delta_deg(t_s, generator)`` is the angle error (degrees, t_s's
+    shape, float64) added to every faulty joint; it is zero before ``onset_s``. A kind that draws
+    random numbers draws them from ``generator`` (None: torch's global generator)."""
 
     onset_s: float = 0.0
 
-    def delta_deg(self, t_s: torch.Tensor) -> torch.Tensor:
+    def delta_deg(self, t_s: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
         raise NotImplementedError
 
     def active(self, t_s: torch.Tensor) -> torch.Tensor:
@@ -45,6 +60,10 @@ class Fault:
     def highest_hz(self) -> float:
         """The highest frequency in the fault's signal, Hz (must stay below the sampling Nyquist rate)."""
         return 0.0
+
+    def describe(self) -> str:
+        """One short phrase for closing lines and tables."""
+        return type(self).__name__.lower()
 
 
 @FAULT_KINDS.register("offset")
@@ -76,13 +95,163 @@ class Offset(Fault):
     def highest_hz(self) -> float:
         return self.disturbance_hz if self.amplitude_deg > 0 else 0.0
 
-    def delta_deg(self, t_s: torch.Tensor) -> torch.Tensor:
-        t = t_s.to(torch.float64)
+    def describe(self) -> str:
+        dist = f" + {self.amplitude_deg:g} deg sin(2 pi {self.disturbance_hz:g} Hz t)" if self.amplitude_deg > 0 else ""
+        return f"{self.offset_deg:g} deg{dist}{_onset(self.onset_s)}"
+
+    def delta_deg(self, t_s: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        t = t_s.to(torch.float64)  # draws nothing: the generator is untouched
         if self.amplitude_deg == 0.0:  # the common case, on the on-the-fly generator's hot path
             delta = torch.full_like(t, self.offset_deg)
         else:
             delta = self.offset_deg + self.amplitude_deg * torch.sin(2 * math.pi * self.disturbance_hz * t)
         return delta if self.onset_s <= 0.0 else torch.where(t >= self.onset_s, delta, torch.zeros_like(delta))
+
+
+def _bounds(name: str, value, maximum: float = math.inf) -> tuple[float, float]:
+    """A ``[lo, hi]`` range of finite numbers in [0, maximum] with lo <= hi (one line naming ``name``)."""
+    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 2
+            or any(isinstance(v, bool) for v in value)):
+        raise ValueError(f"{name} must be a range [lo, hi] of two numbers, got {value!r}")
+    lo, hi = (_checks.finite(name, v) for v in value)
+    if lo < 0:
+        raise ValueError(f"{name} must be >= 0 at both ends, got {list(value)!r}")
+    if hi > maximum:
+        raise ValueError(f"{name} must be <= {maximum:g} at both ends, got {list(value)!r}")
+    if lo > hi:
+        raise ValueError(f"{name} must have lo <= hi, got {list(value)!r}")
+    return lo, hi
+
+
+def _uniform(lo: float, hi: float, shape, generator) -> Union[float, torch.Tensor]:
+    """``lo`` itself if the range is one value (nothing drawn), else uniform draws in [lo, hi)."""
+    if lo == hi:
+        return lo
+    return lo + (hi - lo) * torch.rand(shape, generator=generator, dtype=torch.float64)
+
+
+@FAULT_KINDS.register("range")
+@dataclass(frozen=True)
+class Range(Fault):
+    """A fault whose size and sign are drawn: per sample (``per: sample``, one draw per element of
+    ``t_s``) or per motion (``per: motion``, one draw per ``delta_deg`` call, i.e. per plant call).
+
+    ``delta = sign * size + A sin(2 pi f t)`` from ``onset_s`` on, with ``size`` in
+    ``size_deg = [lo, hi]`` (``distribution``: ``log_uniform``, needs lo > 0, or ``uniform``; lo ==
+    hi is a fixed size), ``sign``: ``both`` (+ or - with probability 1/2 each), ``positive`` or
+    ``negative``, ``A`` uniform in ``amplitude_deg = [lo, hi]`` and ``f`` uniform in
+    ``disturbance_hz = [lo, hi]``. Sizes and amplitudes are at most 90 deg (as ``fault_deg``). A
+    range of one value draws nothing. Draw order: size, sign, amplitude, frequency (each only if
+    it is random), in float64.
+
+    Labels are the faulty joints, whatever the draw: with ``size_deg`` lo = 0 (``uniform``) a
+    sample may carry a fault of (nearly) zero size and still be labelled faulty, as the study's
+    disturbance is at its zero crossings; such samples cannot be told from healthy ones.
+    """
+
+    size_deg: Sequence[float] = (0.1, 1.0)
+    distribution: str = "log_uniform"  # log_uniform | uniform (of the size; A and f are uniform)
+    sign: str = "both"  # both | positive | negative
+    per: str = "sample"  # sample | motion (one draw per plant call)
+    amplitude_deg: Sequence[float] = (0.0, 0.0)
+    disturbance_hz: Sequence[float] = (1.0, 1.0)
+    onset_s: float = 0.0
+
+    def __post_init__(self):
+        _checks.one_of("distribution", self.distribution, ("log_uniform", "uniform"))
+        _checks.one_of("sign", self.sign, ("both", "positive", "negative"))
+        _checks.one_of("per", self.per, ("sample", "motion"))
+        size = _bounds("size_deg", self.size_deg, 90.0)
+        if self.distribution == "log_uniform" and size[0] <= 0:
+            raise ValueError(f"size_deg must be > 0 at both ends for distribution=log_uniform, got {list(size)!r} "
+                             "(use distribution=uniform for a range from 0)")
+        object.__setattr__(self, "size_deg", size)
+        object.__setattr__(self, "amplitude_deg", _bounds("amplitude_deg", self.amplitude_deg, 90.0))
+        object.__setattr__(self, "disturbance_hz", _bounds("disturbance_hz", self.disturbance_hz))
+        object.__setattr__(self, "onset_s", _checks.non_negative("onset_s", self.onset_s))
+
+    @property
+    def kind(self) -> str:
+        return "range"
+
+    @property
+    def _moves_by_disturbance(self) -> bool:
+        return self.amplitude_deg[1] > 0 and self.disturbance_hz[1] > 0
+
+    @property
+    def is_null(self) -> bool:
+        return self.size_deg[1] == 0.0 and not self._moves_by_disturbance
+
+    @property
+    def highest_hz(self) -> float:
+        return self.disturbance_hz[1] if self.amplitude_deg[1] > 0 else 0.0
+
+    def describe(self) -> str:
+        sign = {"both": "+-", "positive": "+", "negative": "-"}[self.sign]
+        size = _span(self.size_deg, "deg") + ("" if self.size_deg[0] == self.size_deg[1] else f" {self.distribution}")
+        dist = (f" + A sin(2 pi f t), A {_span(self.amplitude_deg, 'deg')}, f {_span(self.disturbance_hz, 'Hz')}"
+                if self.amplitude_deg[1] > 0 else "")
+        return f"{sign}{size} per {self.per}{dist}{_onset(self.onset_s)}"
+
+    def delta_deg(self, t_s: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        t = t_s.to(torch.float64)
+        shape = t.shape if self.per == "sample" else ()
+        lo, hi = self.size_deg
+        if self.distribution == "log_uniform" and lo != hi:
+            size = torch.exp(_uniform(math.log(lo), math.log(hi), shape, generator)).clamp(lo, hi)
+        else:
+            size = _uniform(lo, hi, shape, generator)
+        if self.sign == "both":
+            size = size * (torch.randint(0, 2, shape, generator=generator, dtype=torch.float64) * 2 - 1)
+        elif self.sign == "negative":
+            size = -size
+        delta = torch.zeros_like(t) + size
+        if self.amplitude_deg[1] > 0:
+            amp = _uniform(*self.amplitude_deg, shape, generator)
+            hz = _uniform(*self.disturbance_hz, shape, generator)
+            delta = delta + amp * torch.sin(2 * math.pi * hz * t)
+        return delta if self.onset_s <= 0.0 else torch.where(t >= self.onset_s, delta, torch.zeros_like(delta))
+
+
+@FAULT_KINDS.register("drift")
+@dataclass(frozen=True)
+class Drift(Fault):
+    """A slow ramp from ``onset_s`` on: ``delta = offset_deg + rate_deg_s * (t - onset_s)``, its
+    magnitude capped at ``|max_deg|`` (0: no cap). Each of the three at most 90 (deg, deg/s) in
+    magnitude. Draws nothing."""
+
+    offset_deg: float = 0.0
+    rate_deg_s: float = 0.1
+    max_deg: float = 0.0
+    onset_s: float = 0.0
+
+    def __post_init__(self):
+        for name in ("offset_deg", "rate_deg_s", "max_deg"):
+            v = _checks.finite(name, getattr(self, name))
+            if abs(v) > 90:
+                raise ValueError(f"{name} must be at most 90 in magnitude, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "onset_s", _checks.non_negative("onset_s", self.onset_s))
+
+    @property
+    def kind(self) -> str:
+        return "drift"
+
+    @property
+    def is_null(self) -> bool:
+        return self.offset_deg == 0.0 and self.rate_deg_s == 0.0
+
+    def describe(self) -> str:
+        cap = f", capped at {abs(self.max_deg):g} deg" if self.max_deg else ""
+        return f"{self.offset_deg:g} deg + {self.rate_deg_s:g} deg/s ramp{cap}{_onset(self.onset_s)}"
+
+    def delta_deg(self, t_s: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        t = t_s.to(torch.float64)
+        delta = self.offset_deg + self.rate_deg_s * (t - self.onset_s)
+        if self.max_deg != 0.0:
+            cap = abs(self.max_deg)
+            delta = delta.clamp(-cap, cap)
+        return torch.where(t >= self.onset_s, delta, torch.zeros_like(delta))
 
 
 #: The study's fault under the name the first releases used.
@@ -121,13 +290,16 @@ def label_from_mask(mask: torch.Tensor) -> torch.Tensor:
     return torch.where(count == 0, 0, mask.to(torch.int64).argmax(-1) + 1).to(torch.int64)
 
 
-def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, fault: Fault) -> torch.Tensor:
+def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, fault: Fault,
+           generator: Optional[torch.Generator] = None) -> torch.Tensor:
     """Add the fault to the faulty joints, elementwise over any leading dimensions.
 
     q_rad: (..., dof) commanded angles, radians; t_s: seconds, broadcastable to q_rad.shape[:-1];
-    mask: bool, broadcastable to q_rad.shape, True on faulty joints. Returns the actual angles.
+    mask: bool, broadcastable to q_rad.shape, True on faulty joints; ``generator``: the fault's
+    random draws (one ``delta_deg`` call: one motion). Returns the actual angles.
     """
     if q_rad.shape[-1] != mask.shape[-1]:
         raise ValueError(f"mask has {mask.shape[-1]} joints but q_rad has {q_rad.shape[-1]}")
-    delta_rad = torch.deg2rad(fault.delta_deg(t_s)).to(q_rad.dtype)
+    delta_rad = torch.deg2rad(fault.delta_deg(t_s, generator)).to(q_rad.dtype)
     return q_rad + delta_rad[..., None] * mask.to(q_rad.dtype)
+

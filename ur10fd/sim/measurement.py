@@ -3,19 +3,25 @@
 A measurement kind is a registered callable ``(q_cmd_rad (N, dof), pose (N, 4, 4) m, generator)
 -> (q_cmd_rad, pose)``: the commanded joints as the controller reports them and the end-effector
 pose as a sensor measures it, in the robot's base frame. ``exact`` is the study's: both exactly.
-Pose noise, encoder quantisation, a constant pose bias and nominal-model mismatch are further
-kinds; they draw their randomness from the generator the plant passes in, so a seeded scenario
-stays reproducible.
+``noisy`` adds pose noise, encoder quantisation, a constant pose bias and nominal-model mismatch;
+it draws its randomness from the generator the plant passes in, so a seeded scenario stays
+reproducible.
+
+Nominal-model mismatch: :meth:`Measurement.true_robot` is the arm the plant actually moves (its
+kinematics give the true pose); the diagnoser knows only the nominal one (the plant's ``robot``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence, Union
 
 import torch
 
+from ur10fd import _checks
 from ur10fd.registry import Registry
+from ur10fd.sim.rotations import rotvec_to_matrix
 
 MEASUREMENTS: Registry = Registry("measurement kind")
 
@@ -23,9 +29,18 @@ MEASUREMENTS: Registry = Registry("measurement kind")
 class Measurement:
     """Base of a measurement kind."""
 
+    def describe(self) -> str:
+        """One short phrase for closing lines and tables."""
+        return type(self).__name__.lower()
+
     def __call__(self, q_cmd_rad: torch.Tensor, pose: torch.Tensor,
                  generator: Optional[torch.Generator] = None) -> tuple[torch.Tensor, torch.Tensor]:
         raise NotImplementedError
+
+    def true_robot(self, robot):
+        """The arm the plant moves when the diagnoser's model of it is ``robot`` (default: the
+        same arm; a kind with model mismatch returns a perturbed copy)."""
+        return robot
 
 
 @MEASUREMENTS.register("exact")
@@ -35,6 +50,170 @@ class Exact(Measurement):
 
     def __call__(self, q_cmd_rad, pose, generator=None):
         return q_cmd_rad, pose
+
+    def describe(self) -> str:
+        return "exact pose"
+
+
+StdLike = Union[float, Sequence[float]]
+
+
+#: Bounds of a physically meaningful value (a larger one is a typo, and overflows a float32 pose).
+MAX_MM, MAX_DEG = 1000.0, 90.0
+
+
+def _at_most(name: str, v: float, maximum: float, unit: str) -> float:
+    if abs(v) > maximum:
+        raise ValueError(f"{name} must be at most {maximum:g} {unit} in magnitude, got {v!r}")
+    return v
+
+
+def _std(name: str, value, maximum: float, unit: str) -> tuple[float, float]:
+    """A standard deviation: a number s (-> (s, s)) or a range [lo, hi], finite, in [0, maximum], lo <= hi."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number >= 0 or a range [lo, hi], got {value!r}")
+    if isinstance(value, (int, float)):
+        s = _at_most(name, _checks.non_negative(name, value), maximum, unit)
+        return s, s
+    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 2
+            or any(isinstance(v, bool) for v in value)):
+        raise ValueError(f"{name} must be a number >= 0 or a range [lo, hi] of two numbers, got {value!r}")
+    lo, hi = (_at_most(name, _checks.non_negative(name, v), maximum, unit) for v in value)
+    if lo > hi:
+        raise ValueError(f"{name} must have lo <= hi, got {list(value)!r}")
+    return lo, hi
+
+
+def _vector3(name: str, value, maximum: float, unit: str) -> tuple[float, float, float]:
+    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 3
+            or any(isinstance(v, bool) for v in value)):
+        raise ValueError(f"{name} must be exactly 3 numbers [x, y, z], got {value!r}")
+    return tuple(_at_most(name, _checks.finite(name, v), maximum, unit) for v in value)
+
+
+def _origin_moves(value) -> tuple[tuple[int, float, float, float], ...]:
+    """``true_origin_mm``: rows ``[joint, dx, dy, dz]`` (joint 1-based, each joint at most once)."""
+    name = "true_origin_mm"
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ValueError(f"{name} must be a list of [joint, dx, dy, dz] rows (mm), got {value!r}")
+    rows, seen = [], set()
+    for row in value:
+        if (isinstance(row, (str, bytes)) or not isinstance(row, Sequence) or len(row) != 4
+                or any(isinstance(v, bool) for v in row)):
+            raise ValueError(f"{name} rows must be [joint, dx, dy, dz] (4 numbers), got {row!r}")
+        j = row[0]
+        if not (isinstance(j, int) or (isinstance(j, float) and j.is_integer())) or j < 1:
+            raise ValueError(f"{name}: the joint of a row must be a joint number >= 1 (1-based), got {row!r}")
+        j = int(j)
+        if j in seen:
+            raise ValueError(f"{name}: joint {j} is given twice; give one row per joint")
+        seen.add(j)
+        rows.append((j, *(_at_most(name, _checks.finite(name, v), MAX_MM, "mm") for v in row[1:])))
+    return tuple(rows)
+
+
+@MEASUREMENTS.register("noisy")
+@dataclass(frozen=True)
+class Noisy(Measurement):
+    """A pose sensor with noise and bias, encoders with a resolution, an arm unlike its model.
+
+    - ``position_mm``: isotropic Gaussian noise, ``p += N(0, sp^2 I)`` (mm, base frame);
+    - ``orientation_deg``: ``R <- exp([w]x) R``, ``w ~ N(0, sr^2 I)`` (deg, base frame, left-
+      multiplied: ``log(R_meas R^T) = w`` exactly);
+    - each std is a number or a range ``[lo, hi]``: a range draws each sample's std uniformly in
+      [lo, hi] (domain randomisation); a range of one value draws nothing;
+    - ``quantisation_deg``: encoder resolution, the reported ``q_cmd`` rounded to the nearest
+      multiple (0: off);
+    - ``bias_mm``, ``bias_deg`` (rotation vector): a constant pose bias ``(exp([b]x) R, p + b_p)``,
+      applied before the noise;
+    - ``true_origin_mm``: rows ``[joint, dx, dy, dz]``: the true arm's joint origin (1-based
+      joint) translated by (dx, dy, dz) mm in its parent frame (:meth:`true_robot`); the plant's
+      kinematics run on the true arm, the diagnoser knows the nominal one.
+
+    Lengths are at most ``MAX_MM`` = 1000 mm, angles at most ``MAX_DEG`` = 90 deg in magnitude.
+
+    Random draws, float64, from the plant's generator, in this order: the position std (if a
+    range), the position noise, the orientation std (if a range), the orientation noise; nothing
+    for a std of 0. The result is in the pose's dtype.
+    """
+
+    position_mm: StdLike = 0.1
+    orientation_deg: StdLike = 0.01
+    quantisation_deg: float = 0.0
+    bias_mm: Sequence[float] = (0.0, 0.0, 0.0)
+    bias_deg: Sequence[float] = (0.0, 0.0, 0.0)
+    true_origin_mm: Sequence[Sequence[float]] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "position_mm", _std("position_mm", self.position_mm, MAX_MM, "mm"))
+        object.__setattr__(self, "orientation_deg", _std("orientation_deg", self.orientation_deg, MAX_DEG, "deg"))
+        q = _at_most("quantisation_deg", _checks.non_negative("quantisation_deg", self.quantisation_deg), MAX_DEG, "deg")
+        object.__setattr__(self, "quantisation_deg", q)
+        object.__setattr__(self, "bias_mm", _vector3("bias_mm", self.bias_mm, MAX_MM, "mm"))
+        object.__setattr__(self, "bias_deg", _vector3("bias_deg", self.bias_deg, MAX_DEG, "deg"))
+        object.__setattr__(self, "true_origin_mm", _origin_moves(self.true_origin_mm))
+
+    @property
+    def kind(self) -> str:
+        return "noisy"
+
+    def describe(self) -> str:
+        def span(lo_hi, unit):
+            lo, hi = lo_hi
+            return f"{lo:g} {unit}" if lo == hi else f"{lo:g}..{hi:g} {unit}"
+
+        out = [f"noise {span(self.position_mm, 'mm')} / {span(self.orientation_deg, 'deg')}"]
+        if self.quantisation_deg:
+            out.append(f"encoders {self.quantisation_deg:g} deg")
+        if any(self.bias_mm) or any(self.bias_deg):
+            out.append("pose bias")
+        if self.true_origin_mm:
+            out.append("model mismatch")
+        return ", ".join(out)
+
+    def true_robot(self, robot):
+        if not self.true_origin_mm:
+            return robot
+        for j, *_ in self.true_origin_mm:
+            if j > robot.dof:
+                raise ValueError(f"true_origin_mm: joint {j} is not a joint of robot {robot.name!r} "
+                                 f"(it has {robot.dof}: 1..{robot.dof})")
+        return robot.with_joint_origins_moved({j - 1: (dx / 1000, dy / 1000, dz / 1000)
+                                               for j, dx, dy, dz in self.true_origin_mm})
+
+    @staticmethod
+    def _sigma(lo: float, hi: float, shape, generator) -> Union[float, torch.Tensor]:
+        """A std per sample: lo itself if the range is one value, else uniform in [lo, hi), (..., 1)."""
+        if lo == hi:
+            return lo
+        return (lo + (hi - lo) * torch.rand(shape, generator=generator, dtype=torch.float64))[..., None]
+
+    def __call__(self, q_cmd_rad, pose, generator=None):
+        if self.quantisation_deg > 0:
+            step = math.radians(self.quantisation_deg)
+            q_cmd_rad = torch.round(q_cmd_rad / step) * step
+        biased = any(self.bias_mm) or any(self.bias_deg)
+        if not (biased or self.position_mm[1] > 0 or self.orientation_deg[1] > 0):
+            return q_cmd_rad, pose
+        dtype, batch = pose.dtype, pose.shape[:-2]
+        R, p = pose[..., :3, :3], pose[..., :3, 3]
+        if any(self.bias_deg):
+            b = torch.tensor([math.radians(v) for v in self.bias_deg], dtype=torch.float64)
+            R = rotvec_to_matrix(b).to(dtype) @ R
+        if any(self.bias_mm):
+            p = p + torch.tensor([v / 1000 for v in self.bias_mm], dtype=dtype)
+        if self.position_mm[1] > 0:
+            s = self._sigma(*self.position_mm, batch, generator)
+            noise = torch.randn((*batch, 3), generator=generator, dtype=torch.float64) * (s / 1000)
+            p = p + noise.to(dtype)
+        if self.orientation_deg[1] > 0:
+            s = self._sigma(*self.orientation_deg, batch, generator)
+            w = torch.randn((*batch, 3), generator=generator, dtype=torch.float64) * (s * (math.pi / 180))
+            R = rotvec_to_matrix(w).to(dtype) @ R
+        out = pose.clone()
+        out[..., :3, :3] = R
+        out[..., :3, 3] = p
+        return q_cmd_rad, out
 
 
 def make_measurement(kind: str = "exact", **params) -> Measurement:

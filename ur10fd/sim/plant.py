@@ -10,6 +10,10 @@ benchmark run it; features are computed after it from ``(q_cmd_rad, pose)``.
   rows by mask, then time);
 - :meth:`Plant.draw`: ``n`` fresh samples at uniform random times with uniform random classes (no
   fault or one faulty joint), for the on-the-fly generator.
+
+One call of any of them is one *motion*: a fault drawn per motion (``range`` with ``per:
+motion``) is drawn once per call. Every random draw (classes and times, the fault's, the
+measurement's, in this order) comes from the call's ``generator``.
 """
 
 from __future__ import annotations
@@ -54,15 +58,18 @@ class PlantSamples:
 class Plant:
     """A robot with a fault kind and a measurement kind.
 
-    ``pose_dtype``: the kinematics' dtype (float32 halves the generator's cost; its error, about
-    1e-3 mm, is a thousandth of what a 0.1 deg fault moves the tool). Joint angles and the fault
-    are always computed in float64.
+    ``robot`` is the nominal arm (the one a diagnoser knows); the kinematics run on
+    ``true_robot = measurement.true_robot(robot)``, the arm itself (the same object unless the
+    measurement has model mismatch). ``pose_dtype``: the kinematics' dtype (float32 halves the
+    generator's cost; its error, about 1e-3 mm, is a thousandth of what a 0.1 deg fault moves the
+    tool). Joint angles and the fault are always computed in float64.
     """
 
     def __init__(self, robot: Robot, fault: Fault, measurement: Optional[Measurement] = None,
                  pose_dtype: torch.dtype = torch.float64):
         self.robot, self.fault = robot, fault
         self.measurement = measurement if measurement is not None else Exact()
+        self.true_robot = self.measurement.true_robot(robot)
         self.pose_dtype = pose_dtype
 
     @property
@@ -76,8 +83,8 @@ class Plant:
             raise ValueError(f"commanded joints have {q_cmd_rad.shape[-1]} columns but robot {self.robot.name!r} "
                              f"has {self.dof} joints")
         faulty = faulty.expand(q_cmd_rad.shape)
-        q_true = inject(q_cmd_rad, t_s, faulty, self.fault)
-        pose = self.robot.fk(q_true.to(self.pose_dtype))
+        q_true = inject(q_cmd_rad, t_s, faulty, self.fault, generator)
+        pose = self.true_robot.fk(q_true.to(self.pose_dtype))
         q_meas, pose_meas = self.measurement(q_cmd_rad, pose, generator)
         mask = faulty & self.fault.active(t_s)[:, None] if self.fault.onset_s > 0 else faulty
         return PlantSamples(t_s, q_meas, q_true, pose_meas, mask)
@@ -105,7 +112,7 @@ class Plant:
         t = torch.rand(n, generator=generator, dtype=torch.float64) * trajectory.duration_s
         faulty = torch.nn.functional.one_hot(y, self.dof + 1)[:, 1:].bool()  # class j -> joint j
         s = self.run(t, trajectory.q_rad(t), faulty, generator)
-        if self.fault.onset_s <= 0:  # every drawn fault acts: the drawn class is the label
+        if self.fault.onset_s <= 0:  # every drawn fault acts, whatever size it drew: the drawn class is the label
             s.known_label = y
         return s
 

@@ -242,6 +242,7 @@ class Robot:
         self.joint_names: list[str] = [j.name for j in movable]
         self.lower_rad, self.upper_rad, self.velocity_rad_s = _limits(movable)
         steps = [(_origin(j), _axis(j) if j.type in _MOVABLE else None) for j in c.joints]
+        self._steps = steps  # (origin, axis or None) root to tip, for with_joint_origins_moved
         self._consts64 = fold_chain(steps)  # (dof + 1, 4, 4)
 
     @property
@@ -286,6 +287,34 @@ class Robot:
         if dtype not in self._chain_cache:
             self._chain_cache[dtype] = copy.deepcopy(self.chain).to(dtype=dtype)
         return self._chain_cache[dtype]
+
+    def with_joint_origins_moved(self, moves: dict) -> "Robot":
+        """A copy of the arm whose movable joint ``k`` (0-based) has its URDF origin translated by
+        ``moves[k] = (dx, dy, dz)`` metres in its parent frame (a real arm unlike its nominal
+        model: ``fk``, ``fk_reference`` and ``folded_transforms`` are the moved arm's)."""
+        movable = [i for i, (_, axis) in enumerate(self._steps) if axis is not None]
+        steps = list(self._steps)
+        shifts = {}
+        for k, d in moves.items():
+            if not 0 <= k < self.dof:
+                raise ValueError(f"joint {k + 1} is not a joint of robot {self.name!r} (it has {self.dof})")
+            shift = torch.eye(4, dtype=torch.float64)
+            shift[:3, 3] = torch.tensor([float(v) for v in d], dtype=torch.float64)
+            origin, axis = steps[movable[k]]
+            steps[movable[k]] = (shift @ origin, axis)
+            shifts[self.joint_names[k]] = shift
+        moved = copy.copy(self)
+        for cached in ("_fk_program", "_chain_cache"):
+            moved.__dict__.pop(cached, None)
+        moved._steps, moved._consts64 = steps, fold_chain(steps)
+        moved.chain = copy.deepcopy(self.chain)
+        offs = moved.chain._static_offsets.clone()
+        for idx, fname in moved.chain.idx_to_frame.items():
+            jname = moved.chain.find_frame(fname).joint.name
+            if idx != 0 and jname in shifts:
+                offs[idx] = shifts[jname] @ offs[idx]
+        moved.chain._static_offsets = offs
+        return moved
 
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, dof={self.dof}, {self.root_link!r} -> {self.tip_link!r}, "

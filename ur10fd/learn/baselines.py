@@ -1,0 +1,482 @@
+"""Honest baselines: what known kinematics alone can do, to measure a learned diagnoser against.
+
+Both diagnose one faulty joint with a constant offset of unknown sign (classes 0 = no fault,
+j = joint j, 1-based) from the commanded joints ``q_cmd_rad`` (N, dof) and the measured tool
+pose ``pose`` (N, 4, 4) metres, base frame, and return posteriors (N, dof + 1) float64. They
+assume the measurement model of ``measurement=noisy``: ``p_meas = p_true + N(0, sp^2 I)`` (sp =
+``position_mm``) and ``R_meas = exp([w]x) R_true``, ``w ~ N(0, sr^2 I)`` (sr =
+``orientation_deg``), the rotation noise LEFT-multiplied (base frame). A hypothesis pose
+``(p_c, R_c)`` then has the log-likelihood ``-0.5 (|e_p|^2 / sp^2 + |e_r|^2 / sr^2) + const`` with
+``e_p = p_meas - p_c`` (mm) and ``e_r = rotvec(R_meas R_c^T)`` (deg).
+
+- ``bayes`` (:class:`Bayes`): the Bayes-optimal classifier when the kinematics, the noise and the
+  fault size ``fault_deg`` are known and the sign is not: hypotheses no fault and joint j at
+  ``+-fault_deg``, each pose the exact FK (``robot.fk``, float64); a class's likelihood is the
+  equal-weight mixture of its two signs; the class prior is uniform unless ``no_fault_prior``.
+- ``ls`` (:class:`LeastSquares`): weighted least squares on the pose Jacobian of the commanded
+  joints (:func:`ur10fd.sim.jacobian.pose_jacobian`): for each joint alone the offset that best
+  explains the residual between the measured and the nominal pose; the best-fitting joint is
+  chosen, and "no fault" if its offset is under ``threshold_deg``. Optional Gauss-Newton
+  refinement with the true FK (``gauss_newton_iters``).
+
+Windows (``window`` = w > 1): the posterior at sample k combines the causal window of samples
+``max(0, k - w + 1) .. k``, the class, the sign (bayes) and the offset (ls) held constant over it.
+Given ``t_s``, a window never reaches back over a row where time goes backwards (``t_s[k] <
+t_s[k - 1]``: a new record, e.g. the next class block of :meth:`ur10fd.sim.plant.Plant.along`);
+rows are otherwise taken in the order given. The first rows of a record have shorter windows.
+
+Noise-free (a sigma of 0): the sigma is floored at :data:`NOISE_FLOOR_MM` / :data:`NOISE_FLOOR_DEG`
+(1e-6 mm, 1e-6 deg: far below any sensor, far above float64 FK rounding, ~1e-10 mm), so the
+decision is the nearest class (both zero: in the metric ``|e_p mm|^2 + |e_r deg|^2``) and the
+posteriors are practically one-hot.
+
+Both objects have ``diagnose(q_cmd_rad, pose, t_s=None)``, ``class_names``, ``robot_dof``,
+``kind = 'baseline'`` and a readable ``source``, as a loaded :class:`ur10fd.io.checkpoint.Diagnoser`
+does. Build them with :func:`make_baseline` (``BASELINES`` registry).
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import torch
+
+from ur10fd import _checks
+from ur10fd.registry import Registry
+from ur10fd.sim.jacobian import MM_PER_DEG_PER_M_PER_RAD, pose_jacobian, split_frames
+from ur10fd.sim.robot import Robot
+from ur10fd.sim.rotations import matrix_to_rotvec
+
+BASELINES: Registry = Registry("baseline")
+
+#: The sigma a zero ``position_mm`` stands for (mm): the noise-free limit, nearest class.
+NOISE_FLOOR_MM = 1e-6
+#: The sigma a zero ``orientation_deg`` stands for (deg).
+NOISE_FLOOR_DEG = 1e-6
+#: Largest window and Gauss-Newton iteration count accepted.
+MAX_WINDOW = 100_000
+MAX_GN_ITERS = 100
+#: Tolerance on ``R^T R = I`` of a measured pose's rotation (a float32 pose is ~1e-7 off).
+ORTHONORMAL_TOL = 1e-5
+#: The least log-odds between no fault and the chosen joint in ``ls``'s posteriors, so that their
+#: argmax is the threshold decision even where ``|delta| == threshold`` to rounding.
+_LS_TIE = 1e-9
+_F64 = torch.float64
+#: Samples per chunk of the batched computations (bounds the working set).
+_CHUNK = 8192
+
+
+def make_baseline(name: str, robot: Robot, **params) -> "Baseline":
+    """A registered baseline (``bayes``, ``ls``) for ``robot`` with its parameters (one-line
+    ``ValueError`` for an unknown name or parameter)."""
+    return BASELINES.build(name, robot, **params)
+
+
+# --------------------------------------------------------------------------------------------
+# Parameter and input checks
+# --------------------------------------------------------------------------------------------
+def _number(name: str, value) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    return _checks.finite(name, value)
+
+
+def _int(name: str, value, low: int, high: int) -> int:
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        v = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}") from None
+    if not low <= v <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return v
+
+
+def _g(x: float) -> str:
+    return format(x, ".12g")
+
+
+def _as_f64(name: str, x, shape_text: str) -> torch.Tensor:
+    if isinstance(x, np.ndarray):
+        if not (np.issubdtype(x.dtype, np.floating) or np.issubdtype(x.dtype, np.integer)) or np.issubdtype(x.dtype, np.bool_):
+            raise ValueError(f"{name} must hold real numbers, got a numpy array of {x.dtype}")
+        x = torch.from_numpy(np.ascontiguousarray(x))
+    elif not isinstance(x, torch.Tensor):
+        raise ValueError(f"{name} must be a numpy array or torch tensor of shape {shape_text}, got {type(x).__name__}")
+    if x.is_complex() or x.dtype == torch.bool:
+        raise ValueError(f"{name} must hold real numbers, got {x.dtype}")
+    return x.detach().to("cpu", _F64)
+
+
+def causal_window_sum(x: torch.Tensor, window: int, starts: torch.Tensor) -> torch.Tensor:
+    """``out[k] = sum of x[i] for i in max(k - window + 1, starts[k]) .. k`` along dim 0 (x (N, ...),
+    starts (N,) int64: the first row of row k's record). Exact per-lag sums, no running total."""
+    out = x.clone()
+    n = x.shape[0]
+    idx = torch.arange(n)
+    for d in range(1, min(window, n)):
+        ok = (idx[d:] - d) >= starts[d:]
+        out[d:] += torch.where(ok.view(-1, *([1] * (x.ndim - 1))), x[:-d], torch.zeros((), dtype=x.dtype))
+    return out
+
+
+def record_starts(t_s: Optional[torch.Tensor], n: int) -> torch.Tensor:
+    """(N,) int64: the first row of each row's record (a record ends where time goes backwards)."""
+    idx = torch.arange(n)
+    if t_s is None or n == 0:
+        return torch.zeros(n, dtype=torch.int64)
+    new = torch.zeros(n, dtype=torch.bool)
+    new[1:] = t_s[1:] < t_s[:-1]
+    return torch.cummax(torch.where(new, idx, torch.zeros_like(idx)), dim=0).values
+
+
+def _antisym(M: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) -> (..., 3): the axial vector of M's antisymmetric part (``sin(angle) axis`` of a rotation)."""
+    return 0.5 * torch.stack((M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]), -1)
+
+
+def _half_trace(M: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) -> (...): ``(trace - 1) / 2``, the cosine of a rotation's angle."""
+    return 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
+
+
+def _rotvec_deg_from(v: torch.Tensor, cos: torch.Tensor) -> torch.Tensor:
+    """The rotation vector (deg) of a rotation from its ``sin(angle) axis`` (..., 3) and ``cos(angle)``
+    (...); accurate (to ~1e-16 rad absolute) where the angle is under 90 deg."""
+    sin = torch.linalg.vector_norm(v, dim=-1)
+    small = sin < 1e-8
+    scale = torch.where(small, 1.0 + sin * sin / 6.0, torch.atan2(sin, cos) / torch.where(small, torch.ones_like(sin), sin))
+    return v * torch.rad2deg(scale)[..., None]
+
+
+def rotvec_deg(M: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) rotations -> (..., 3) rotation vectors in degrees: from the antisymmetric part
+    and the trace where the angle is under 90 deg (cheap, accurate), else
+    :func:`ur10fd.sim.rotations.matrix_to_rotvec`."""
+    cos = _half_trace(M)
+    out = _rotvec_deg_from(_antisym(M), cos)
+    wide = cos < 0.0
+    if bool(wide.any()):
+        out[wide] = torch.rad2deg(matrix_to_rotvec(M[wide]))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The common part
+# --------------------------------------------------------------------------------------------
+class Baseline:
+    """A diagnoser from the kinematics alone (no training): ``diagnose(q_cmd_rad, pose, t_s)``."""
+
+    kind = "baseline"
+    name = "baseline"
+
+    def __init__(self, robot: Robot, position_mm: float, orientation_deg: float, window: int):
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot must be a ur10fd Robot (ur10fd.sim.robot.load_robot), got {type(robot).__name__}")
+        self.robot = robot
+        self.position_mm = _checks.non_negative("position_mm", _number("position_mm", position_mm))
+        self.orientation_deg = _checks.non_negative("orientation_deg", _number("orientation_deg", orientation_deg))
+        self.window = _int("window", window, 1, MAX_WINDOW)
+        self.sigma_mm = max(self.position_mm, NOISE_FLOOR_MM)
+        self.sigma_deg = max(self.orientation_deg, NOISE_FLOOR_DEG)
+        self.class_names = ["no_fault"] + [f"joint{j}" for j in range(1, robot.dof + 1)]
+
+    @property
+    def robot_dof(self) -> int:
+        return self.robot.dof
+
+    @property
+    def n_classes(self) -> int:
+        return self.robot.dof + 1
+
+    def _inputs(self, q_cmd_rad, pose, t_s) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(q (N, dof), pose (N, 4, 4), record starts (N,)) float64 / int64, or a one-line ValueError."""
+        dof = self.robot.dof
+        q = _as_f64("q_cmd_rad", q_cmd_rad, f"(N, {dof})")
+        if q.ndim != 2 or q.shape[1] != dof:
+            raise ValueError(f"q_cmd_rad must have shape (N, {dof}) for robot {self.robot.name!r}, got {tuple(q.shape)}")
+        T = _as_f64("pose", pose, "(N, 4, 4)")
+        if T.ndim != 3 or T.shape[1:] != (4, 4) or T.shape[0] != q.shape[0]:
+            raise ValueError(f"pose must have shape ({q.shape[0]}, 4, 4) (one per row of q_cmd_rad), got {tuple(T.shape)}")
+        for name, x in (("q_cmd_rad", q), ("pose", T)):
+            if x.numel() and not bool(torch.isfinite(x).all()):
+                raise ValueError(f"{name} contains NaN or infinite values; all must be finite")
+        if q.shape[0]:
+            R = T[:, :3, :3]
+            err = (R.transpose(1, 2) @ R - torch.eye(3, dtype=_F64)).abs().amax(dim=(1, 2))
+            bad = torch.nonzero(err > ORTHONORMAL_TOL).flatten()
+            if len(bad):
+                raise ValueError(f"pose[{int(bad[0])}] has no rotation in its upper-left 3x3 (|R^T R - I| = "
+                                 f"{float(err[bad[0]]):.3g} > {ORTHONORMAL_TOL:g})")
+            if bool((torch.linalg.det(R) <= 0).any()):
+                bad = int(torch.nonzero(torch.linalg.det(R) <= 0).flatten()[0])
+                raise ValueError(f"pose[{bad}] has a reflection, not a rotation, in its upper-left 3x3 (det <= 0)")
+        t = None
+        if t_s is not None:
+            t = _as_f64("t_s", t_s, f"({q.shape[0]},)")
+            if t.shape != (q.shape[0],):
+                raise ValueError(f"t_s must have shape ({q.shape[0]},) (one time per row of q_cmd_rad), got {tuple(t.shape)}")
+            if t.numel() and not bool(torch.isfinite(t).all()):
+                raise ValueError("t_s contains NaN or infinite times; all must be finite")
+        return q, T, record_starts(t, q.shape[0])
+
+    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """Posteriors (N, dof + 1) float64 of the classes ``class_names``; inputs numpy or torch:
+        ``q_cmd_rad`` (N, dof) rad, ``pose`` (N, 4, 4) metres base frame, ``t_s`` (N,) s or None."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return self.source
+
+
+# --------------------------------------------------------------------------------------------
+# bayes
+# --------------------------------------------------------------------------------------------
+@BASELINES.register("bayes")
+class Bayes(Baseline):
+    """The Bayes-optimal classifier for known kinematics, noise and fault size, unknown sign.
+
+    Hypotheses: no fault, and joint j offset by ``+fault_deg`` or ``-fault_deg``; each hypothesis
+    pose is ``robot.fk(q_cmd + offset)`` (float64). Per (joint, sign) the log-likelihoods (module
+    docstring) are summed over the window, then the two signs are mixed with equal weights
+    (``logsumexp - log 2``), the class log-prior added (uniform over the dof + 1 classes, or
+    ``no_fault_prior`` for class 0 and the rest shared equally by the joints) and normalised;
+    all in log space. ``position_mm`` / ``orientation_deg``: the noise sigmas (0: noise-free)."""
+
+    name = "bayes"
+
+    def __init__(self, robot: Robot, fault_deg: float = 0.5, position_mm: float = 0.0, orientation_deg: float = 0.0,
+                 window: int = 1, no_fault_prior: Optional[float] = None):
+        super().__init__(robot, position_mm, orientation_deg, window)
+        self.fault_deg = _checks.positive("fault_deg", _number("fault_deg", fault_deg))
+        if no_fault_prior is not None:
+            p = _number("no_fault_prior", no_fault_prior)
+            if not 0 < p < 1:
+                raise ValueError(f"no_fault_prior must be in (0, 1) (or null: uniform over the classes), got {no_fault_prior!r}")
+            no_fault_prior = p
+        self.no_fault_prior = no_fault_prior
+        dof = robot.dof
+        s = math.radians(self.fault_deg)
+        off = torch.zeros(2 * dof + 1, dof, dtype=_F64)  # 0, then joint j at +s (2j + 1) and -s (2j + 2)
+        for j in range(dof):
+            off[2 * j + 1, j], off[2 * j + 2, j] = s, -s
+        self.offsets_rad = off
+        if no_fault_prior is None:
+            prior = torch.full((dof + 1,), 1.0 / (dof + 1), dtype=_F64)
+        else:
+            prior = torch.cat((torch.tensor([no_fault_prior], dtype=_F64),
+                               torch.full((dof,), (1.0 - no_fault_prior) / dof, dtype=_F64)))
+        self.log_prior = torch.log(prior)
+        extra = (f", window={self.window}" if self.window != 1 else "") + \
+                (f", no_fault_prior={_g(no_fault_prior)}" if no_fault_prior is not None else "")
+        self.source = (f"bayes(fault_deg={_g(self.fault_deg)}, position_mm={_g(self.position_mm)}, "
+                       f"orientation_deg={_g(self.orientation_deg)}{extra})")
+
+    def hypothesis_loglik(self, q: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+        """(N, 2 dof + 1) per-sample log-likelihoods (constant dropped) of the hypotheses no fault,
+        joint 1 +, joint 1 -, joint 2 +, ...; q (N, dof), pose (N, 4, 4), float64."""
+        n, H = q.shape[0], self.offsets_rad.shape[0]
+        out = torch.empty(n, H, dtype=_F64)
+        wp, wr = 0.5 / self.sigma_mm ** 2, 0.5 / self.sigma_deg ** 2
+        for a in range(0, n, _CHUNK):
+            qc, Tm = q[a:a + _CHUNK], pose[a:a + _CHUNK]
+            m = qc.shape[0]
+            Tc = self.robot.fk((qc[:, None, :] + self.offsets_rad).reshape(m * H, -1)).view(m, H, 4, 4)
+            ep = (Tm[:, None, :3, 3] - Tc[..., :3, 3]) * 1000.0  # mm
+            M = Tm[:, None, :3, :3] @ Tc[..., :3, :3].transpose(-1, -2)  # R_meas R_c^T
+            v = torch.stack((M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]), -1)
+            tr = M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2]
+            # |rotvec| = angle = atan2(2 sin, 2 cos): exact at every angle in [0, pi], no rotvec needed
+            ang = torch.rad2deg(torch.atan2(torch.linalg.vector_norm(v, dim=-1), tr - 1.0))
+            out[a:a + m] = -(wp * (ep * ep).sum(-1) + wr * ang * ang)
+        return out
+
+    def log_posteriors(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """(N, dof + 1) log posteriors (see :meth:`diagnose`)."""
+        q, T, starts = self._inputs(q_cmd_rad, pose, t_s)
+        ll = causal_window_sum(self.hypothesis_loglik(q, T), self.window, starts)
+        n, dof = q.shape[0], self.robot.dof
+        signs = ll[:, 1:].reshape(n, dof, 2)
+        cls = torch.cat((ll[:, :1], torch.logsumexp(signs, dim=-1) - math.log(2.0)), dim=1)
+        return torch.log_softmax(cls + self.log_prior, dim=1)
+
+    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        return torch.exp(self.log_posteriors(q_cmd_rad, pose, t_s))
+
+
+# --------------------------------------------------------------------------------------------
+# ls
+# --------------------------------------------------------------------------------------------
+@dataclass
+class LsFit:
+    """What :meth:`LeastSquares.fit` found, per sample (window): ``offset_deg`` (N, dof) each
+    joint's single-joint offset estimate; ``cost`` (N, dof) its weighted residual cost;
+    ``information`` (N, dof) ``sum J_j^T W J_j`` (1 / variance of the estimate, 1/deg^2);
+    ``chosen`` (N,) the best-fitting joint (1-based); ``decision`` (N,) 0 where ``|offset|`` of
+    the chosen joint is under the threshold, else ``chosen``; ``posterior`` (N, dof + 1)."""
+
+    offset_deg: torch.Tensor
+    cost: torch.Tensor
+    information: torch.Tensor
+    chosen: torch.Tensor
+    decision: torch.Tensor
+    posterior: torch.Tensor
+
+
+@BASELINES.register("ls")
+class LeastSquares(Baseline):
+    """Weighted least squares on the pose Jacobian of the commanded joints.
+
+    Residual ``r = [p_meas - p(q_cmd) mm, rotvec(R_meas R(q_cmd)^T) deg]`` (6,), weights ``W =
+    diag(1/sp^2 x3, 1/sr^2 x3)`` (floored sigmas: noise-free is the identity in mm / deg, up to a
+    common scale), ``J`` the 6 x dof base-frame Jacobian (mm/deg, deg/deg). For each joint j
+    alone ``delta_j = argmin sum_window |W^1/2 (r - J_j delta)|^2 = sum J_j^T W r / sum J_j^T W J_j``
+    with cost ``c_j`` the minimum. The chosen joint is ``argmin c_j``; the decision is no fault if
+    ``|delta_chosen| < threshold_deg`` (default ``fault_deg / 2``, halfway between no fault and the
+    expected offset), else the chosen joint.
+
+    Posteriors: the softmax of the logits ``s_j = -0.5 (c_j - c_min)`` (the joints' profile
+    log-likelihoods) and ``s_0 = 0.5 (threshold^2 - delta_chosen^2) I_chosen`` (``I = sum J^T W J``
+    the estimate's information; with the linear fit ``s_0 - s_chosen`` is the log-likelihood
+    ratio of no fault against the best fit, ``-0.5 (c_0 - c_chosen)``, plus a penalty ``0.5
+    threshold^2 I`` for the fitted offset), so that ``s_0 > s_chosen = max s_j`` exactly when
+    ``|delta_chosen| < threshold``: probabilities that sum to 1 and whose argmax is the decision.
+
+    ``gauss_newton_iters`` = n > 0: each ``delta_j`` refined n times with the true FK (``r`` and
+    ``J_j`` recomputed at ``q_cmd + delta_j e_j`` on every sample of the window, ``delta_j +=
+    sum J_j^T W r / sum J_j^T W J_j``), then ``c_j`` evaluated exactly there.
+    """
+
+    name = "ls"
+
+    def __init__(self, robot: Robot, fault_deg: float = 0.5, threshold_deg: Optional[float] = None,
+                 position_mm: float = 0.0, orientation_deg: float = 0.0, window: int = 1,
+                 gauss_newton_iters: int = 0):
+        super().__init__(robot, position_mm, orientation_deg, window)
+        self.fault_deg = _checks.positive("fault_deg", _number("fault_deg", fault_deg))
+        self.threshold_deg = (self.fault_deg / 2 if threshold_deg is None else
+                              _checks.positive("threshold_deg", _number("threshold_deg", threshold_deg)))
+        self.gauss_newton_iters = _int("gauss_newton_iters", gauss_newton_iters, 0, MAX_GN_ITERS)
+        self.weights = torch.tensor([1 / self.sigma_mm ** 2] * 3 + [1 / self.sigma_deg ** 2] * 3, dtype=_F64)
+        extra = (f", window={self.window}" if self.window != 1 else "") + \
+                (f", gauss_newton_iters={self.gauss_newton_iters}" if self.gauss_newton_iters else "")
+        self.source = (f"ls(threshold_deg={_g(self.threshold_deg)}, position_mm={_g(self.position_mm)}, "
+                       f"orientation_deg={_g(self.orientation_deg)}{extra})")
+
+    # ---- pieces ------------------------------------------------------------------------------
+    @staticmethod
+    def residual(T_model: torch.Tensor, T_meas: torch.Tensor) -> torch.Tensor:
+        """(..., 6) ``[p_meas - p mm, rotvec(R_meas R^T) deg]`` of poses (..., 4, 4)."""
+        ep = (T_meas[..., :3, 3] - T_model[..., :3, 3]) * 1000.0
+        return torch.cat((ep, rotvec_deg(T_meas[..., :3, :3] @ T_model[..., :3, :3].transpose(-1, -2))), dim=-1)
+
+    def _linear_sums(self, q: torch.Tensor, T: torch.Tensor):
+        """Per sample: (J^T W r (N, dof), diag J^T W J (N, dof), r^T W r (N,)) at q_cmd."""
+        n, dof, w = q.shape[0], self.robot.dof, self.weights
+        aWr, aWa, rWr = (torch.empty(n, dof, dtype=_F64), torch.empty(n, dof, dtype=_F64), torch.empty(n, dtype=_F64))
+        for a in range(0, n, _CHUNK):
+            J, Tn = pose_jacobian(self.robot, q[a:a + _CHUNK], with_pose=True)
+            r = self.residual(Tn, T[a:a + _CHUNK])
+            WJ = J * w[:, None]
+            aWr[a:a + _CHUNK] = torch.einsum("nij,ni->nj", WJ, r)
+            aWa[a:a + _CHUNK] = (WJ * J).sum(1)
+            rWr[a:a + _CHUNK] = (r * r * w).sum(1)
+        return aWr, aWa, rWr
+
+    def _at_offsets(self, q: torch.Tensor, T: torch.Tensor, starts: torch.Tensor, delta_deg: torch.Tensor):
+        """Window sums, for each window end k and joint j, at ``q_i + delta_deg[k, j] e_j`` for the
+        samples i of k's window: (J_j^T W r, J_j^T W J_j, r^T W r), each (N, dof), exact.
+
+        The chain split at joint j (:func:`ur10fd.sim.jacobian.split_frames`: ``T = P S``, and
+        with joint j offset ``T(delta) = P Rz(delta) S``) makes everything a function of ``(cos delta, sin delta)``
+        with per-sample coefficients: the position ``K + c A + s B`` (``A = x s_x + y s_y``, ``B =
+        y s_x - x s_y``, ``K = o + z s_z``, x, y, z, o P's columns, s S's translation), the
+        rotation residual ``R_meas R(delta)^T = c M_c + s M_s + M_z`` (``G = R_meas S_R^T``: ``M_c
+        = g_x x^T + g_y y^T``, ``M_s = g_x y^T - g_y x^T``, ``M_z = g_z z^T``), and the Jacobian
+        column ``[z x (c A + s B), z]``; so each evaluation is a few elementwise passes."""
+        n, dof, win = q.shape[0], self.robot.dof, self.window
+        wp, wr = float(self.weights[0]), float(self.weights[3])
+        sums = torch.zeros(3, n, dof, dtype=_F64)
+        for a in range(0, n, _CHUNK):
+            b = min(n, a + _CHUNK)
+            lo = max(0, a - win + 1)  # the earliest sample a window ending in [a, b) may hold
+            P, S = split_frames(self.robot, q[lo:b])  # (L, dof, 3, 4), (L, dof, 4, 4)
+            x, y, z, o = P.unbind(-1)
+            sx, sy, sz = S[..., 0, 3, None], S[..., 1, 3, None], S[..., 2, 3, None]
+            A, B = x * sx + y * sy, y * sx - x * sy
+            D = (T[lo:b, None, :3, 3] - (o + z * sz)) * 1000.0  # p_meas - K, mm
+            zA = torch.linalg.cross(z, A, dim=-1) * MM_PER_DEG_PER_M_PER_RAD  # mm/deg
+            zB = torch.linalg.cross(z, B, dim=-1) * MM_PER_DEG_PER_M_PER_RAD
+            G = T[lo:b, None, :3, :3] @ S[..., :3, :3].transpose(-1, -2)  # (L, dof, 3, 3)
+            gx, gy, gz = G[..., 0, None], G[..., 1, None], G[..., 2, None]  # columns, (L, dof, 3, 1)
+            xT, yT, zT = x[..., None, :], y[..., None, :], z[..., None, :]
+            Ms = (gx * yT - gy * xT, gx * xT + gy * yT, gz * zT)  # M_s, M_c, M_z
+            vs, vc, vz = (_antisym(M) for M in Ms)
+            ts, tc, tz = (0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2]) for M in Ms)
+            tz = tz - 0.5
+            # the 3-vectors component first, (3, L, dof): the loop's dot products are then 3 slices
+            D, A, B, zA, zB, vs, vc, vz, zc = (t.movedim(-1, 0).contiguous() for t in
+                                                (D, A * 1000.0, B * 1000.0, zA, zB, vs, vc, vz, z))
+            rad = torch.deg2rad(delta_deg[a:b])
+            c, s = torch.cos(rad), torch.sin(rad)  # (m, dof): window end k's offsets
+            k = torch.arange(a, b)
+            for d in range(min(win, b)):
+                if a - d >= 0:  # rows k - d of the chunk's samples: a slice
+                    sel = slice(a - d - lo, b - d - lo)
+                else:
+                    sel = (k - d).clamp(min=0) - lo
+                ok = ((k - d) >= starts[k]).to(_F64)[:, None]  # (m, 1): sample k - d is in k's window
+                ep = D[:, sel] - c * A[:, sel] - s * B[:, sel]  # (3, m, dof) mm
+                v = c * vc[:, sel] + s * vs[:, sel] + vz[:, sel]
+                cos_r = c * tc[sel] + s * ts[sel] + tz[sel]
+                sin_r = torch.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                small = sin_r < 1e-8
+                scale = torch.where(small, 1.0 + sin_r * sin_r / 6.0,
+                                    torch.atan2(sin_r, cos_r) / torch.where(small, torch.ones_like(sin_r), sin_r))
+                er = v * torch.rad2deg(scale)  # (3, m, dof) deg
+                wide = cos_r < 0.0
+                if bool(wide.any()):  # a residual over 90 deg: the general rotvec there
+                    Mw = (c[..., None, None] * Ms[1][sel] + s[..., None, None] * Ms[0][sel] + Ms[2][sel])[wide]
+                    er[:, wide] = torch.rad2deg(matrix_to_rotvec(Mw)).T
+                ap = c * zA[:, sel] + s * zB[:, sel]  # dp/d(delta), mm/deg
+                zi = zc[:, sel]
+                sums[0, a:b] += ok * (wp * (ap * ep).sum(0) + wr * (zi * er).sum(0))
+                sums[1, a:b] += ok * (wp * (ap * ap).sum(0) + wr * (zi * zi).sum(0))
+                sums[2, a:b] += ok * (wp * (ep * ep).sum(0) + wr * (er * er).sum(0))
+        return sums[0], sums[1], sums[2]
+
+    def fit(self, q_cmd_rad, pose, t_s=None) -> LsFit:
+        """Every joint's offset and cost, the decision and the posteriors (see the class)."""
+        q, T, starts = self._inputs(q_cmd_rad, pose, t_s)
+        n = q.shape[0]
+        aWr, aWa, rWr = (causal_window_sum(x, self.window, starts) for x in self._linear_sums(q, T))
+        delta = aWr / aWa  # a revolute joint always turns the tool: aWa >= 1 / sigma_deg^2 > 0
+        cost = (rWr[:, None] - aWr * delta).clamp(min=0.0)
+        if self.gauss_newton_iters:
+            for _ in range(self.gauss_newton_iters):
+                gWr, gWa, _ = self._at_offsets(q, T, starts, delta)
+                delta = delta + gWr / gWa
+            _, aWa, cost = self._at_offsets(q, T, starts, delta)
+        rows = torch.arange(n)
+        j = torch.argmin(cost, dim=1) if n else torch.zeros(0, dtype=torch.int64)
+        d_abs, info = delta[rows, j].abs(), aWa[rows, j]
+        thr = self.threshold_deg
+        none = d_abs < thr
+        s0 = 0.5 * (thr - d_abs) * (thr + d_abs) * info  # the sign of thr - |delta|, exactly
+        s0 = torch.where(none, s0.clamp(min=_LS_TIE), s0.clamp(max=-_LS_TIE))
+        logits = torch.cat((s0[:, None], -0.5 * (cost - cost[rows, j][:, None])), dim=1)
+        post = torch.softmax(logits, dim=1)
+        chosen = j + 1
+        return LsFit(delta, cost, aWa, chosen, torch.where(none, torch.zeros_like(chosen), chosen), post)
+
+    def estimate_offsets_deg(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """(N, dof) float64: joint j's offset (deg) if it alone were faulty, per sample (window)."""
+        return self.fit(q_cmd_rad, pose, t_s).offset_deg
+
+    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        return self.fit(q_cmd_rad, pose, t_s).posterior
