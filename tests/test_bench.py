@@ -42,8 +42,13 @@ def test_bench_quick_runs_and_writes_sane_json(tmp_path, capsys):
     o = res["online"]
     assert 0 < o["p50_us"] <= o["p99_us"] and 0 < o["diagnosis_p50_us"] <= o["diagnosis_p99_us"]
     assert res["memory"]["peak_rss_mb"] > 10 and res["memory"]["epochs"] == 2
-    # quick sizes stop at batch 1000, below the FK target's batch >= 10 000
-    assert set(res["targets"]) == set(bench.TARGETS) - {"fk_ratio_min_batch_ge_10k"}
+    g, w = res["generation_workspace"], res["online_workspace"]
+    assert 0 < g["share_of_step"] < 1 and g["features"] == "residual_polar"
+    assert w["fast_path"] is True and 0 < w["p50_us"] <= w["p99_us"]
+    assert [(r["mode"], r["K"]) for r in res["batched"]] == [("eager", 1), ("eager", 8)]  # quick: no compile, no K = 32
+    assert all(r["ratio_vs_plain_jobs"] > 0 for r in res["batched"])
+    # quick sizes stop at batch 1000, below the FK target's batch >= 10 000, and at K = 8
+    assert set(res["targets"]) == set(bench.TARGETS) - {"fk_ratio_min_batch_ge_10k", "batched_k32_over_plain_jobs"}
     for t in res["targets"].values():
         assert t["met"] in (True, False, None) and math.isfinite(t["value"])
 

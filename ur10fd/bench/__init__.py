@@ -1,6 +1,6 @@
 """``python -m ur10fd.bench [--quick] [--out bench.json] [--threads 1]``: the performance benchmark.
 
-One process, one run, five measurements, each reported as a ratio to its own baseline measured
+One process, one run, eight measurements, each reported as a ratio to its own baseline measured
 in the same run (the machines this runs on are shared and noisy: absolute rates drift, paired
 ratios much less). Every figure is a median over repeats, warm-up calls excluded; the FK, batch
 generation and trainer comparisons time both sides back to back inside each repeat and take the
@@ -16,6 +16,12 @@ median of the per-repeat ratios.
 - ``online``: per-sample latency (p50, p99) of the monitor's stages, one sample per call:
   inject -> fk -> features -> scaler -> model -> softmax.
 - ``memory``: peak resident memory of an 800 Hz training job, run in a child process.
+- ``generation_workspace``: the same share with ``experiment=workspace``'s generator (a new random
+  motion per chunk, range faults, pose noise, ``residual_polar`` features) and its MLP's step.
+- ``batched``: model-samples/s of K models trained as one computation (:mod:`ur10fd.learn.batched`,
+  eager and compiled, K = 1, 8, 32) against K plain jobs' (``ur10fd.bench.batched``).
+- ``online_workspace``: the monitor's per-sample latency with the shipped ``workspace`` diagnoser
+  (the nominal FK of the commanded joints inside every diagnosis).
 
 A benchmark, not a test: ``tests/test_bench.py`` only checks that it runs and writes sane JSON.
 """
@@ -39,8 +45,10 @@ from ur10fd.bench.sections import (  # noqa: F401 (the measurements, re-exported
     _memory_child,
     bench_fk,
     bench_generation,
+    bench_generation_workspace,
     bench_memory,
     bench_online,
+    bench_online_workspace,
     bench_trainer,
     numpy_dh_fk,
 )
@@ -56,6 +64,9 @@ TARGETS = {
     "generation_share_of_step": ("<=", 0.30, "on-the-fly batch generation / (generation + training step)"),
     "trainer_over_bare_loop": ("<=", 1.30, "Trainer epoch time / bare torch loop epoch time"),
     "online_p99_us": ("<=", 100.0, "p99 latency of one sample through the monitor's stages, microseconds"),
+    "generation_workspace_share_of_step": ("<=", 0.30, "experiment=workspace generation (fresh random motions) / (generation + its training step)"),
+    "batched_k32_over_plain_jobs": (">=", 15.0, "batched training (compiled, exact tanh) model-samples/s at K = 32 over 32 plain jobs"),
+    "online_workspace_p99_us": ("<=", 100.0, "p99 latency of one sample, the monitor with the workspace diagnoser (nominal FK included), us"),
     "memory_800hz_peak_mb": ("report", None, "peak RSS of an 800 Hz training job, MB (bounded: reported)"),
 }
 
@@ -98,6 +109,13 @@ def evaluate_targets(res: dict) -> dict:
         got["online_p99_us"] = res["online"]["p99_us"]
     if res.get("memory"):
         got["memory_800hz_peak_mb"] = res["memory"]["peak_rss_mb"]
+    if res.get("generation_workspace"):
+        got["generation_workspace_share_of_step"] = res["generation_workspace"]["share_of_step"]
+    if res.get("online_workspace"):
+        got["online_workspace_p99_us"] = res["online_workspace"]["p99_us"]
+    k32 = [r for r in res.get("batched", []) if r.get("mode") == "compiled" and r.get("K") == 32]
+    if k32:
+        got["batched_k32_over_plain_jobs"] = k32[0]["ratio_vs_plain_jobs"]
     out = {}
     for key, value in got.items():
         op, thr, what = TARGETS[key]
@@ -115,7 +133,9 @@ def table(res: dict) -> str:
                      f"**{r['ratio_fk_over_numpy']:.2f}** | {pk} |")
     lines += ["", "| target | measured | target | met |", "| --- | ---: | ---: | --- |"]
     fmt = {"fk_ratio_min_batch_ge_10k": "{:.2f}", "generation_share_of_step": "{:.1%}",
-           "trainer_over_bare_loop": "{:.3f}", "online_p99_us": "{:.1f} us", "memory_800hz_peak_mb": "{:.0f} MB"}
+           "trainer_over_bare_loop": "{:.3f}", "online_p99_us": "{:.1f} us", "memory_800hz_peak_mb": "{:.0f} MB",
+           "generation_workspace_share_of_step": "{:.1%}", "online_workspace_p99_us": "{:.1f} us",
+           "batched_k32_over_plain_jobs": "{:.2f}x"}
     for key, t in res.get("targets", {}).items():
         met = "reported" if t["met"] is None else ("yes" if t["met"] else "**no**")
         lines.append(f"| {t['what']} | {fmt[key].format(t['value'])} | {t['target'] or '-'} | {met} |")
@@ -134,13 +154,27 @@ def table(res: dict) -> str:
         m = res["memory"]
         extra.append(f"memory: peak RSS {m['peak_rss_mb']:.0f} MB, imports alone {m['baseline_import_rss_mb']:.0f} MB "
                      f"({m['epochs']} epochs on {m['n_train']} samples, {m['wall_s']:.1f} s)")
+    if res.get("generation_workspace"):
+        g = res["generation_workspace"]
+        extra.append(f"generation (workspace, fresh random motions, {g['features']}): {g['samples_per_s']:,.0f} samples/s "
+                     f"(batch {g['batch_size']}), draw {g['draw_ms']:.2f} ms vs step {g['step_ms']:.2f} ms")
+    if res.get("online_workspace"):
+        o = res["online_workspace"]
+        extra.append(f"online (workspace, {o['features']}, fast path {o['fast_path']}): p50 {o['p50_us']:.1f} us, "
+                     f"p99 {o['p99_us']:.1f} us (diagnosis alone p99 {o['diagnosis_p99_us']:.1f} us)")
+    for r in res.get("batched", []):
+        if "error" in r:
+            extra.append(f"batched {r['mode']}: {r['error']}")
+        else:
+            extra.append(f"batched {r['mode']}, K = {r['K']}: {r['model_samples_per_s']:,.0f} model-samples/s, "
+                         f"{r['ratio_vs_plain_jobs']:.2f}x {r['K']} plain jobs")
     mi = res["machine"]
     extra.append(f"machine: {mi['cpu']}, {mi['logical_cpus']} logical CPUs, torch {mi['torch']} on {mi['torch_threads']} "
                  f"thread(s), numpy {mi['numpy']}, load average at start {mi['load_average_at_start']}")
     return "\n".join(lines + [""] + [f"- {e}" for e in extra])
 
 
-SECTIONS = ("fk", "generation", "trainer", "online", "memory")
+SECTIONS = ("fk", "generation", "trainer", "online", "memory", "generation_workspace", "online_workspace", "batched")
 
 
 def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections: Sequence[str] = SECTIONS) -> dict:
@@ -166,6 +200,14 @@ def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections
         res["trainer"] = bench_trainer(epochs=1 if quick else 5, repeats=2 if quick else 11)
     if "online" in sections:
         res["online"] = bench_online(samples=100 if quick else 5000, warmup=20 if quick else 500)
+    if "generation_workspace" in sections:
+        res["generation_workspace"] = bench_generation_workspace(1024, 3 if quick else 21)
+    if "online_workspace" in sections:
+        res["online_workspace"] = bench_online_workspace(samples=100 if quick else 5000, warmup=20 if quick else 500)
+    if "batched" in sections:
+        from ur10fd.bench.batched import bench_batched
+
+        res["batched"] = bench_batched(ks=(1, 8) if quick else (1, 8, 32), repeats=5 if quick else 101, compile=not quick)
     res["targets"] = evaluate_targets(res)
     res["wall_s"] = time.perf_counter() - t0
     out = Path(out)

@@ -330,3 +330,94 @@ def bench_memory(overrides: list[str], threads: int) -> dict:
     _say(f"memory: 800 Hz job peak RSS {out['peak_rss_mb']:.0f} MB "
          f"(+{out['training_increment_mb'] or float('nan'):.0f} MB over imports)")
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# 6. The `workspace` diagnoser: generation on fresh random motions, and the monitor's latency
+# --------------------------------------------------------------------------------------------
+def _workspace_setup():
+    """experiment=workspace as the training job builds it: its scenario, its batch source's scaler
+    and model shape (the training code's own builders)."""
+    from ur10fd.config.build import build_learner, build_scenario
+    from ur10fd.config.compose import compose_config
+
+    cfg = compose_config("train", ["experiment=workspace"])
+    sc = build_scenario(cfg)
+    learner = build_learner(cfg, sc)
+    return cfg, sc, learner
+
+
+def bench_generation_workspace(batch_size: int, repeats: int, batches_per_epoch: int = 20) -> dict:
+    """On-the-fly generation with experiment=workspace's scenario (a new random motion per chunk,
+    range faults, pose noise drawn per sample, residual_polar features, z-score) against a training
+    step of its 20-128-128-128-7 MLP with Adam: the generation's share of a step."""
+    from ur10fd.learn.data import OnTheFlyBatches, fit_draw
+    from ur10fd.learn.normalisation import ZScoreScaler
+
+    cfg, sc, learner = _workspace_setup()
+    plant = sc.plant(torch.float32)
+    X = fit_draw(plant, sc.trajectory, sc.features.name, seed=0, fresh_motions=True)
+    scaler = ZScoreScaler().fit(X)
+
+    def source():
+        return OnTheFlyBatches(plant, sc.trajectory, scaler, sc.features.name, batch_size=batch_size,
+                               batches_per_epoch=batches_per_epoch, seed=1, task=learner.task, fresh_motions=True)
+
+    src = source()
+    model, opt, loss_fn = learner.model, learner.optimizer, torch.nn.CrossEntropyLoss()
+    batches = list(src)
+
+    def draw():
+        for _ in src:
+            pass
+
+    def steps():
+        for Xb, yb in batches:
+            opt.zero_grad(set_to_none=True)
+            loss_fn(model(Xb), yb).backward()
+            opt.step()
+
+    t = paired({"draw": draw, "step": steps}, repeats, warmup=1)
+    per = {k: [v / batches_per_epoch for v in vs] for k, vs in t.items()}
+    shares = [d / (d + s) for d, s in zip(per["draw"], per["step"])]
+    out = {"batch_size": batch_size, "repeats": repeats, "batches_per_epoch": batches_per_epoch,
+           "features": sc.features.name, "samples_per_s": batch_size / _median(per["draw"]),
+           "draw_ms": 1e3 * _median(per["draw"]), "step_ms": 1e3 * _median(per["step"]),
+           "share_of_step": _median(shares),
+           "note": "experiment=workspace: OnTheFlyBatches with data.fresh_motions (a new random motion per chunk), "
+                   "fault=range, measurement=noisy, residual_polar + zscore; step = forward + backward + Adam of "
+                   "its MLP; share = draw / (draw + step), median of per-repeat shares"}
+    _say(f"generation (workspace, random motions): {out['samples_per_s'] / 1e3:.0f} k samples/s, "
+         f"{100 * out['share_of_step']:.1f} % of a step")
+    return out
+
+
+def bench_online_workspace(samples: int, warmup: int = 200) -> dict:
+    """The monitor's loop with the shipped ``workspace`` diagnoser (residual features: the nominal
+    FK of the commanded joints is computed per sample inside the diagnosis), a joint-5 fault on a
+    held-out random motion at 125 Hz."""
+    import math as _m
+
+    from ur10fd.io.checkpoint import load_diagnoser
+    from ur10fd.online import DecisionLogic, SampleDiagnoser, ScenarioSource, run_stream
+    from ur10fd.sim.faults import Offset
+    from ur10fd.sim.motions import Random
+    from ur10fd.sim.plant import Plant
+    from ur10fd.sim.testsets import HELDOUT_SEED_BASE
+
+    d = load_diagnoser("workspace")
+    diag = SampleDiagnoser(d)
+    hz = 125.0
+    motion = Random(seed=HELDOUT_SEED_BASE, duration_s=(samples + warmup) / hz + 1.0, robot=d.robot)
+    source = ScenarioSource(Plant(d.robot, Offset(0.5)), motion, hz, 5)
+    tr = run_stream(source, diag, DecisionLogic(d.dof + 1))
+    e2e = (tr.latency_ns[warmup:] / 1e3).tolist()
+    dia = (tr.diagnosis_ns[warmup:] / 1e3).tolist()
+    assert len(e2e) >= 1 and not _m.isnan(e2e[0])
+    out = {"samples": len(e2e), "warmup": warmup, "fast_path": diag.fast, "features": d.feature,
+           "p50_us": _median(e2e), "p90_us": _percentile(e2e, 90), "p99_us": _percentile(e2e, 99),
+           "diagnosis_p50_us": _median(dia), "diagnosis_p99_us": _percentile(dia, 99),
+           "note": "ur10fd.online.run_stream with load_diagnoser('workspace'), 125 Hz, one sample per step; the "
+                   "diagnosis includes the nominal FK of the commanded joints (residual features)"}
+    _say(f"online (workspace): p50 {out['p50_us']:.1f} us, p99 {out['p99_us']:.1f} us per sample")
+    return out
