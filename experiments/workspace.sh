@@ -24,7 +24,7 @@ if [ "$TRAIN" = 1 ]; then
 fi
 ckpts=$(find "$RUNS/train" -name best.pt | sort | sed "s/.*/'&'/" | paste -sd, -)
 diags="$ckpts,study,ls,bayes"
-ev() { "$PY" -m ur10fd.evaluate -m figures=false freq=125 "$@"; }
+ev() { "$PY" -m ur10fd.evaluate -m $LAUNCH figures=false freq=125 "$@"; }
 sizes='fault.size_deg=[0.1,0.1],[0.5,0.5],[1.0,1.0]'
 fixed=(fault=range fault.per=motion fault.sign=both)
 # held-out random motions: fault size x noise x window
@@ -45,7 +45,7 @@ for set in shifted_study study_path; do
     measurement.position_mm=0.1 measurement.orientation_deg=0.01 window=1 hydra.sweep.dir="$RUNS/eval/$set/noise1"
 done
 # Table VI redone: the study's path at 200 Hz, 0.5 deg + A sin(2 pi f t) (no bayes: it knows constant faults only)
-"$PY" -m ur10fd.evaluate -m figures=false freq=200 "checkpoint=$ckpts,study,ls" test_set=study_path fault=offset \
+"$PY" -m ur10fd.evaluate -m $LAUNCH figures=false freq=200 "checkpoint=$ckpts,study,ls" test_set=study_path fault=offset \
   fault_deg=0.5 disturbance.amplitude_deg=0,0.1,0.3 disturbance.freq_hz=1,3,10 measurement=exact \
   hydra.sweep.dir="$RUNS/eval/table_vi"
 "$PY" -m ur10fd.report "$RUNS" --out experiments --only workspace

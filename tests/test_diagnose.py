@@ -171,6 +171,18 @@ def test_sample_diagnoser_serves_residual_features(residual_ckpt):
         fast(src._pose[k])
 
 
+def test_the_fast_path_serves_residual_polar(tmp_path):
+    out = tmp_path / "run"
+    ov = QUICK + ["features=residual_polar", "scaler=zscore", "model=mlp"]
+    train(out, ov)
+    d = load_diagnoser(out / "checkpoints" / "best.pt")
+    fast = SampleDiagnoser(d)  # self-checked against the batched path at construction
+    assert fast.fast and fast.n_features == 26 and d.feature == "residual_polar"
+    src = ScenarioSource(Plant(d.robot, Offset(0.5, onset_s=1.0)), make_trajectory("linear"), 50.0, 5)
+    tr = run_stream(src, fast, DecisionLogic(fast.n_classes))
+    np.testing.assert_allclose(tr.posteriors, d.diagnose(src._q_cmd, src._pose).numpy(), rtol=0, atol=1e-5)
+
+
 def test_the_fast_residual_path_is_checked_off_the_nominal_pose(residual_ckpt, monkeypatch):
     """The construction-time check sees a wrong residual (here: the rotation's sign flipped)."""
     import ur10fd.online.sample as sample
@@ -179,8 +191,8 @@ def test_the_fast_residual_path_is_checked_off_the_nominal_pose(residual_ckpt, m
     original = sample.SampleDiagnoser._residual
 
     def wrong(self, pose, nominal, q_cmd):
-        original(self, pose, nominal, q_cmd)
-        self._f[3:6] *= -1
+        f = original(self, pose, nominal, q_cmd)
+        return f[:3] + [-v for v in f[3:6]] + f[6:]
 
     monkeypatch.setattr(sample.SampleDiagnoser, "_residual", wrong)
     with pytest.raises(RuntimeError, match="per-sample diagnosis differs from the batched stages"):

@@ -109,3 +109,16 @@ def test_metrics_json_records_the_test_set(runs):
     root, _ = runs
     m = json.loads((root / "study_shifted" / "metrics.json").read_text())
     assert m["test_set"] == "shifted_study" and m["window"] == 1 and m["scenario"]["fault_text"] == "0.5 deg"
+
+
+def test_report_keeps_the_two_studies_apart(runs, tmp_path):
+    from ur10fd.jobs.report import write_report
+
+    root, _ = runs
+    written = write_report(root, tmp_path / "a", only="workspace")
+    assert [p.name for p in written] == ["workspace.md"]
+    # the reproduction's tables never take an evaluation over a test set
+    written = write_report(root, tmp_path / "c")
+    assert "table_vi.md" not in [p.name for p in written]
+    with pytest.raises(ValueError, match="--only 'x' is not allowed"):
+        write_report(root, tmp_path / "d", only="x")

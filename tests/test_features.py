@@ -191,14 +191,17 @@ def test_residual_polar_is_residual_in_log_magnitude_and_direction():
     t = axes(64, seed=5) * 0.002  # 2 mm
     polar = get_features("residual_polar").compute(q, perturbed(nominal, r, t), robot)
     plain = get_features("residual").compute(q, perturbed(nominal, r, t), robot)
-    assert polar.shape == (64, 20) and get_features("residual_polar").feature_names(7)[-1] == "cos_q7"
+    assert polar.shape == (64, 26) and get_features("residual_polar").feature_names(7)[-1] == "cos_q7"
     dp, dr = plain[:, :3], plain[:, 3:6]
     assert torch.allclose(polar[:, 0], torch.log(dp.norm(dim=-1) + 1e-3), atol=1e-12)
     assert torch.allclose(polar[:, 0], torch.log(torch.tensor(2.0 + 1e-3, dtype=torch.float64)), atol=1e-9)
     assert torch.allclose(polar[:, 4], torch.log(torch.tensor(0.3 + 1e-4, dtype=torch.float64)), atol=1e-9)
     assert torch.allclose(polar[:, 1:4] * (2.0 + 1e-3), dp, atol=1e-9)
     assert torch.allclose(polar[:, 5:8] * (0.3 + 1e-4), dr, atol=1e-9)
-    assert torch.equal(polar[:, 8:], plain[:, 6:])
+    Rt = nominal[:, :3, :3].transpose(1, 2)
+    assert torch.allclose(polar[:, 8:11], (Rt @ polar[:, 1:4, None])[..., 0], atol=1e-12)
+    assert torch.allclose(polar[:, 11:14], (Rt @ polar[:, 5:8, None])[..., 0], atol=1e-12)
+    assert torch.equal(polar[:, 14:], plain[:, 6:])
     # an unfaulted pose: the magnitudes sit at their floors, the directions at 0
     zero = get_features("residual_polar").compute(q, nominal, robot)
     assert torch.allclose(zero[:, 0], torch.full((64,), math.log(1e-3), dtype=torch.float64), atol=1e-6)

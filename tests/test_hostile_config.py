@@ -75,6 +75,7 @@ def test_no_accepted_job_exceeds_the_memory_budget(freq, duration):
     (["freq=1e9"], "over the memory budget memory_budget_gb="),
     (["trajectory.duration_s=1e6"], "over the memory budget"),
     (["fault_deg=0"], "fault_deg=0.0 is not allowed for training"),
+    (["fault=drift", "fault.rate_deg_s=0", "fault.offset_deg=0"], "fault=drift (0 deg + 0 deg/s ramp) is not allowed for training"),
     (["fault_deg=360"], "|fault_deg| <= 90"),
     (["disturbance.amplitude_deg=0.1", "disturbance.freq_hz=1e6"], "below the Nyquist rate freq / 2 = 100 Hz"),
     (["onset_s=7"], "onset_s=7 is not allowed: must be inside the scenario"),

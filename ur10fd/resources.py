@@ -17,12 +17,14 @@ ASSETS_DIR = PACKAGE_DIR / "assets"
 #: Models shipped inside the package, loadable by name (``checkpoint=study``, ``load_diagnoser("study")``).
 SHIPPED_MODELS = {
     "study": ASSETS_DIR / "models" / "study.json",  # the seed study's exported 6-13-13-7 network (200 Hz, 0.5 deg)
+    "workspace": ASSETS_DIR / "models" / "workspace.pt",  # any motion: experiment=workspace, seed 0 (issue 10)
 }
 
 #: The SHA-256 of each shipped model's file, verified whenever it is loaded (a damaged or edited
 #: package file is refused, not served). A new entry in :data:`SHIPPED_MODELS` needs one here.
 SHIPPED_SHA256 = {
     "study": "54621b21eeed9ffb9ce720a160a5408d55da5845de8cee6ca9d6e17c2bcfd54c",
+    "workspace": "373d5e26916449668fcb7f1e503fa46fe3d89cc6b8cb9645647802cd702f9760",
 }
 
 

@@ -2,14 +2,15 @@
 # The `workspace` diagnoser (issue 10): diagnosis on any motion. Trained on the fly on a new smooth
 # random motion per chunk (inside the arm's position and speed limits), faults of random size
 # (|offset| log-uniform in [0.05, 2] deg, either sign), pose noise drawn per sample (domain
-# randomisation), residual features against the nominal FK of the commanded joints, z-scored;
-# a 18-128-128-128-7 GELU MLP, Adam with cosine decay. Validation: the configured random motion
+# randomisation, 0..0.2 mm / 0..0.02 deg), residual features against the nominal FK of the
+# commanded joints in polar form (residual_polar), z-scored; a 26-128-128-128-7 GELU MLP, Adam with
+# cosine decay over 1000 epochs of 100 batches of 1024 fresh samples. Validation: the configured random motion
 # (trajectory.seed), never drawn for training. Shipped as `checkpoint=workspace`.
 defaults:
   - override /trajectory: random
   - override /fault: range
   - override /measurement: noisy
-  - override /features: residual
+  - override /features: residual_polar
   - override /scaler: zscore
   - override /model: mlp
   - override /optim: adam
@@ -23,8 +24,8 @@ fault:
   sign: both
   per: sample
 measurement:
-  position_mm: [0.0, 0.5]
-  orientation_deg: [0.0, 0.05]
+  position_mm: [0.0, 0.2]
+  orientation_deg: [0.0, 0.02]
 model:
   hidden: [128, 128, 128]
   activation: gelu
@@ -37,6 +38,6 @@ data:
   batches_per_epoch: 100
   fresh_motions: true
 trainer:
-  max_epochs: 200
+  max_epochs: 1000
   patience: 100000
   log_every: 10

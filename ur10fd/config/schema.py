@@ -214,8 +214,9 @@ def validate(cfg: DictConfig | dict) -> None:
         raise ValueError("data.fresh_motions=true is not allowed here: it needs data.source=on_the_fly and a trajectory "
                          "kind that makes new motions (trajectory=random)")
     if sc.fault.is_null:
-        raise ValueError(f"fault_deg={c.fault_deg} is not allowed for training: with no offset and no disturbance every "
-                         "fault class is the healthy motion; give the fault a nonzero size")
+        what = f"fault_deg={c.fault_deg}" if c.fault.name == "offset" else f"fault={c.fault.name} ({sc.fault.describe()})"
+        raise ValueError(f"{what} is not allowed for training: the fault never moves a joint, so every fault class "
+                         "is the healthy motion; give the fault a nonzero size")
     check_memory(c, sc, sc.robot.dof + 1, "the data set")
     build_learner(c, sc)
     build("scaler", c.scaler)

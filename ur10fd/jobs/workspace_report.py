@@ -118,11 +118,14 @@ def _training_section(train: list[dict]) -> list[str]:
     ws = sorted((r for r in train if (r["config"].get("tag") or "") == "workspace"), key=lambda r: r["config"]["seed"])
     if not ws:
         return []
-    out = ["\n## Training runs\n", "| seed | epochs | training wall time s | validation accuracy (its motion) |",
-           "| --- | --- | --- | --- |"]
+    out = ["\n## Training runs\n", "`experiment=workspace`, one job per seed (`experiments/workspace.sh` runs them two at a "
+           "time on two cores, so a job's wall time depends on its neighbour). Validation: the configured random "
+           "motion under the training faults and noise (a noisy set: its accuracy has a ceiling below 100 %).\n",
+           "| seed | epochs | best epoch | job wall time s | validation accuracy (its motion) |",
+           "| --- | --- | --- | --- | --- |"]
     for r in ws:
         val = (r.get("val") or {}).get("accuracy")
-        out.append(f"| {r['config']['seed']} | {r.get('epochs_run', '–')} | {float(r.get('train_wall_time_s', math.nan)):.0f} | "
+        out.append(f"| {r['config']['seed']} | {r.get('epochs_run', '–')} | {r.get('best_epoch', '–')} | {float(r.get('wall_time_s', math.nan)):.0f} | "
                    + ("–" if val is None else f"{100 * val:.2f}") + " |")
     return out
 

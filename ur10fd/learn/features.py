@@ -238,7 +238,8 @@ def residual_6d(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor) 
 
 #: Floors of the magnitudes in ``residual_polar``: below the float32 kinematics' error (about 1e-3 mm).
 POLAR_FLOOR_MM, POLAR_FLOOR_DEG = 1e-3, 1e-4
-RESIDUAL_POLAR = ("log_dp_mm", "ux_p", "uy_p", "uz_p", "log_dr_deg", "ux_r", "uy_r", "uz_r")
+RESIDUAL_POLAR = ("log_dp_mm", "ux_p", "uy_p", "uz_p", "log_dr_deg", "ux_r", "uy_r", "uz_r",
+                  "tx_p", "ty_p", "tz_p", "tx_r", "ty_r", "tz_r")
 
 
 def residual_polar_names(dof: int) -> tuple[str, ...]:
@@ -248,14 +249,18 @@ def residual_polar_names(dof: int) -> tuple[str, ...]:
 @register_feature("residual_polar", residual_polar_names, needs_nominal=True, needs_q_cmd=True)
 def residual_polar(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor) -> torch.Tensor:
     """``residual`` in polar form, so that a fault's size and its lever arm are sums, not ratios:
-    ``log(|dp| + 1e-3)`` (mm) and the unit direction ``dp / (|dp| + 1e-3)``, the same of the
-    rotation vector (deg, floor 1e-4), then ``sin(q_cmd)``, ``cos(q_cmd)``; (..., 8 + 2 dof). A
-    fault on joint j moves the tool by ``J_j delta``: its direction names the joint's axis and
-    lever, its log-magnitudes ``log|delta| + log|J_j|`` separate a joint whose axis is parallel
-    to another's (the UR10's wrist 2 and base) by the difference of their lever arms."""
+    ``log(|dp| + 1e-3)`` (mm) and the unit direction ``u_p = dp / (|dp| + 1e-3)``, the same of
+    the rotation vector (deg, floor 1e-4), both directions again in the nominal tool frame
+    (``R_nom^T u``: a wrist joint's axis is fixed there), then ``sin(q_cmd)``, ``cos(q_cmd)``;
+    (..., 14 + 2 dof). A fault on joint j moves the tool by ``J_j delta``: its direction names the
+    joint's axis and lever, its log-magnitudes ``log|delta| + log|J_j|`` separate a joint whose
+    axis is parallel to another's (the UR10's wrist 2 and base) by the difference of their lever
+    arms."""
     dp = (pose[..., :3, 3] - nominal[..., :3, 3]) * 1000.0
     dr = rotvec_deg(relative_rotation(pose, nominal))
     np_, nr = dp.norm(dim=-1, keepdim=True), dr.norm(dim=-1, keepdim=True)
-    return torch.cat((torch.log(np_ + POLAR_FLOOR_MM), dp / (np_ + POLAR_FLOOR_MM),
-                      torch.log(nr + POLAR_FLOOR_DEG), dr / (nr + POLAR_FLOOR_DEG),
+    up, ur = dp / (np_ + POLAR_FLOOR_MM), dr / (nr + POLAR_FLOOR_DEG)
+    Rt = nominal[..., :3, :3].transpose(-1, -2)
+    tp, tr = (Rt @ up[..., None])[..., 0], (Rt @ ur[..., None])[..., 0]
+    return torch.cat((torch.log(np_ + POLAR_FLOOR_MM), up, torch.log(nr + POLAR_FLOOR_DEG), ur, tp, tr,
                       torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)

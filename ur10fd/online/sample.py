@@ -9,16 +9,17 @@ import numpy as np
 import torch
 
 from ur10fd.io.checkpoint import Diagnoser
-from ur10fd.learn.features import FeatureKind, get_features
+from ur10fd.learn.features import POLAR_FLOOR_DEG, POLAR_FLOOR_MM, FeatureKind, get_features
 from ur10fd.learn.models import ACTIVATIONS, FeedForward
 from ur10fd.learn.normalisation import MinMaxScaler, ZScoreScaler
 from ur10fd.sim.fk import SampleKinematics  # noqa: F401 (the per-sample kinematics, re-exported)
 from ur10fd.sim.kinematics import Robot
 
 #: The feature kinds the NumPy fast path computes itself.
-FAST_FEATURES = ("pose_rpy", "residual")
+FAST_FEATURES = ("pose_rpy", "residual", "residual_polar")
 _DEG = 180.0 / math.pi
 _TINY = float(np.finfo(np.float64).tiny)
+_POLAR_MM, _POLAR_DEG = POLAR_FLOOR_MM, POLAR_FLOOR_DEG
 
 
 # --------------------------------------------------------------------------------------------
@@ -194,7 +195,7 @@ class SampleDiagnoser:
         if self.fast:
             self._offset, self._scale, self._clip = affine
             self._np_dtype = np_dtype
-            if self.features.name == "residual":  # the nominal pose: the chain compiled to straight-line floats
+            if self.features.needs_nominal:  # the nominal pose: the chain compiled to straight-line floats
                 self._fk = compile_chain(self.robot.folded_transforms)
             self._u = np.empty(self.n_features, dtype=np_dtype)
             self._gain = model.in_gain.detach().numpy().astype(np_dtype)
@@ -249,8 +250,10 @@ class SampleDiagnoser:
             f[3] = math.degrees(math.atan2(pose[2, 1], pose[2, 2]))
             f[4] = math.degrees(math.atan2(-r20, math.sqrt(r00 * r00 + r10 * r10)))
             f[5] = math.degrees(math.atan2(r10, r00))
+        elif self.features.name == "residual":
+            f[:] = self._residual(pose, nominal, q_cmd)
         else:
-            self._residual(pose, nominal, q_cmd)
+            self._residual_polar(pose, nominal, q_cmd)
         u64 = self._u64
         np.subtract(f, self._offset, out=u64)
         np.divide(u64, self._scale, out=u64)
@@ -275,8 +278,8 @@ class SampleDiagnoser:
         # the scaled features are returned before the input map (u64 holds them)
         return p, f, u64
 
-    def _residual(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: np.ndarray) -> None:
-        """``residual`` into ``self._f``, on Python floats: the nominal pose (given, or the compiled
+    def _residual(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: np.ndarray) -> list:
+        """``residual``'s values as Python floats: the nominal pose (given, or the compiled
         FK of the commanded joints, :func:`compile_chain`), p_meas - p_nom mm,
         rotvec(R_meas R_nom^T) deg, sin q, cos q (the arithmetic of
         ur10fd.learn.features.residual and rotvec, per sample)."""
@@ -307,7 +310,21 @@ class SampleDiagnoser:
             if col[0] * vx + col[1] * vy + col[2] * vz < 0:
                 k = -k
             rx, ry, rz = col[0] * k * _DEG, col[1] * k * _DEG, col[2] * k * _DEG
-        self._f[:] = [(p03 - a03) * 1000.0, (p13 - a13) * 1000.0, (p23 - a23) * 1000.0, rx, ry, rz, *sin, *cos]
+        self._nominal_rotation = (a00, a01, a02, a10, a11, a12, a20, a21, a22)
+        return [(p03 - a03) * 1000.0, (p13 - a13) * 1000.0, (p23 - a23) * 1000.0, rx, ry, rz, *sin, *cos]
+
+    def _residual_polar(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: np.ndarray) -> None:
+        """``residual_polar`` into ``self._f`` (ur10fd.learn.features.residual_polar): the residual,
+        then log-magnitude and direction of its position and rotation parts."""
+        dx, dy, dz, rx, ry, rz, *rest = self._residual(pose, nominal, q_cmd)
+        a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._nominal_rotation
+        npos = math.sqrt(dx * dx + dy * dy + dz * dz) + _POLAR_MM
+        nrot = math.sqrt(rx * rx + ry * ry + rz * rz) + _POLAR_DEG
+        ux, uy, uz, vx, vy, vz = dx / npos, dy / npos, dz / npos, rx / nrot, ry / nrot, rz / nrot
+        self._f[:] = [math.log(npos), ux, uy, uz, math.log(nrot), vx, vy, vz,  # then R_nom^T u (the tool frame)
+                      a00 * ux + a10 * uy + a20 * uz, a01 * ux + a11 * uy + a21 * uz, a02 * ux + a12 * uy + a22 * uz,
+                      a00 * vx + a10 * vy + a20 * vz, a01 * vx + a11 * vy + a21 * vz, a02 * vx + a12 * vy + a22 * vz,
+                      *rest]
 
     @torch.no_grad()
     def _batched(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: Optional[np.ndarray] = None):
