@@ -300,3 +300,17 @@ def test_more_bad_overrides(args, message):
     with pytest.raises(ValueError, match=message.replace("+", r"\+")):
         check_overrides(args, "train", validate)
 
+
+
+def test_select_last_keeps_the_final_weights(tmp_path):
+    ov = TINY + ["fault_deg=1.0", "trainer.max_epochs=25", "trainer.figures=false", "trainer.tensorboard=false",
+                 "optim.lr=0.3"]  # a large step: the validation loss does not fall every epoch
+    best, out_b = run(tmp_path, ov, "best")
+    last, out_l = run(tmp_path, ov + ["trainer.select=last"], "last")
+    assert last["best_epoch"] == last["epochs_run"] == 25
+    assert best["best_epoch"] < 25  # so the two selections differ
+    b = torch.load(out_l / "checkpoints" / "best.pt", weights_only=True)["model"]["state"]
+    a = torch.load(out_l / "checkpoints" / "last.pt", weights_only=True)["model"]["state"]
+    assert all(torch.equal(b[k], a[k]) for k in a)  # best.pt holds the final weights
+    hb = torch.load(out_b / "checkpoints" / "best.pt", weights_only=True)["model"]["state"]
+    assert not all(torch.equal(hb[k], a[k]) for k in a)  # the same run kept its best-validation weights

@@ -40,4 +40,5 @@ data:
 trainer:
   max_epochs: 1000
   patience: 100000
+  select: last  # the final, annealed weights: the validation motion is noisy (best-by-validation kept epoch 569 of 1000)
   log_every: 10

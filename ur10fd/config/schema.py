@@ -59,6 +59,7 @@ class DataConfig:
 class TrainerConfig:
     max_epochs: int = 2000
     patience: int = 200  # epochs without a validation-loss improvement before stopping
+    select: str = "best"  # best: restore the best-validation weights at the end; last: keep the final ones (best.pt holds them)
     progress: str = "auto"  # auto | bar | log | none
     log_every: int = 50  # epochs between log lines when output is not a terminal
     threads: int = 1  # torch intra-op threads; 0 leaves torch's default
@@ -162,6 +163,7 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "trainer.max_epochs": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
     "trainer.patience": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
     "trainer.progress": _one_of("auto", "bar", "log", "none"),
+    "trainer.select": _one_of("best", "last"),
     "trainer.log_every": (lambda v: v >= 1, "an integer >= 1"),
     "trainer.threads": (lambda v: 0 <= v <= 1024, "an integer in 0..1024 (0: torch's default)"),
     "trainer.checkpoint_every": (lambda v: v >= 1, "an integer >= 1"),

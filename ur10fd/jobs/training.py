@@ -136,7 +136,8 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
         trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
                           cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
                           loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0,
-                          task=learner.task, should_stop=None if stop is None else stop.requested)
+                          task=learner.task, should_stop=None if stop is None else stop.requested,
+                          select=cfg.trainer.select)
         saver.trainer = trainer
         try:
             if ckpt is not None:

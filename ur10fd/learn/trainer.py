@@ -52,7 +52,9 @@ class Trainer:
     """Trains ``model`` with ``optimizer`` on ``source``; validates on (X_val, y_val) every epoch.
 
     Stops after ``patience`` epochs without a validation-loss improvement or at ``max_epochs``,
-    then restores the best-validation weights. ``on_epoch(record)`` is called after each epoch
+    then restores the best-validation weights (``select="last"``: keeps the final weights, e.g.
+    after a schedule annealed to its end when the validation set is noisy; patience still counts
+    epochs without a better validation loss). ``on_epoch(record)`` is called after each epoch
     (loggers, checkpoints). ``should_stop()`` is asked at every epoch boundary, before an epoch
     starts (a signal handler's flag): when it is true :meth:`fit` returns at once with
     ``interrupted`` set, the state whole (an exact resume point).
@@ -62,12 +64,15 @@ class Trainer:
                  y_val: torch.Tensor, max_epochs: int, patience: int,
                  on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None,
                  loss_scale: float = 1.0, scheduler=None, task=None,
-                 should_stop: Optional[Callable[[], bool]] = None):
+                 should_stop: Optional[Callable[[], bool]] = None, select: str = "best"):
         self.model, self.optimizer, self.source = model, optimizer, source
         self.X_val, self.y_val = X_val.to(torch.float32), y_val
         self.max_epochs, self.patience = int(max_epochs), int(patience)
         self.on_epoch, self.progress, self.scheduler = on_epoch, progress, scheduler
         self.should_stop = should_stop
+        if select not in ("best", "last"):
+            raise ValueError(f"trainer.select must be best or last, got {select!r}")
+        self.select = select  # best: the best-validation weights are kept; last: the final ones
         # loss_scale = 1 / C is MATLAB's crossentropy normalisation (mean over all N*C elements);
         # it only changes the step sizes of optimisers that are not scale-invariant.
         if task is None:
@@ -132,11 +137,14 @@ class Trainer:
                 self.scheduler.step()
             val_loss, val_acc = self.validate()
             self.epoch += 1
-            if val_loss < self.best_val_loss:
-                self.best_val_loss, self.best_epoch, self.bad_epochs = val_loss, self.epoch, 0
-                self.best_model_state = copy.deepcopy(self.model.state_dict())
+            improved = val_loss < self.best_val_loss
+            if improved:
+                self.best_val_loss, self.bad_epochs = val_loss, 0
             else:
                 self.bad_epochs += 1
+            if improved or self.select == "last":  # the weights kept: the best so far, or the latest
+                self.best_epoch = self.epoch
+                self.best_model_state = copy.deepcopy(self.model.state_dict())
             self.stopped_early = self.bad_epochs >= self.patience
             record = {"epoch": self.epoch, "train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc,
                       "lr": lr if self.scheduler is not None else float(self.optimizer.param_groups[0]["lr"]),
