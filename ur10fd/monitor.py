@@ -26,7 +26,7 @@ CONF_DIR = str(conf_dir())
 def main(cfg: DictConfig) -> float:
     from ur10fd.jobs import closing_line, run_monitor
 
-    result = run_job("ur10fd.monitor", lambda out, ov: run_monitor(cfg, out), closing_line)
+    result = run_job("ur10fd.monitor", lambda out, ov: run_monitor(cfg, out, ov), closing_line)
     if result is None or result.get("accuracy_decision") is None:
         return float("nan")
     return float(result["accuracy_decision"])

@@ -44,7 +44,8 @@ class MonitorConfig(ScenarioConfig):
     """The scenario (ignored with ``log=``, except as ground truth when ``recording.labelled``),
     the faulty ``joint``, a log instead of the scenario, the decision logic and the loop's options."""
 
-    checkpoint: Optional[str] = None  # required: a shipped model's name, a ur10fd checkpoint (.pt) or an exported .json
+    checkpoint: Optional[str] = None  # required: a shipped model's name (study, workspace), a baseline (bayes, ls), a ur10fd checkpoint (.pt) or an exported .json
+    window: int = 1  # a baseline's causal window, samples (checkpoint=bayes|ls)
     joint: Any = 3  # 1..dof, 0 for no fault, or a list of joints
     log: Optional[str] = None
     recording: RecordingConfig = field(default_factory=RecordingConfig)
@@ -74,8 +75,16 @@ def validate(cfg: DictConfig | dict) -> None:
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     if not c.checkpoint:
-        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (study, a ur10fd .pt checkpoint or an exported .json)")
-    resolve_checkpoint(c.checkpoint)
+        raise ValueError("checkpoint is required: checkpoint=NAME or PATH (a shipped model, bayes, ls, a ur10fd .pt "
+                         "checkpoint or an exported .json)")
+    from ur10fd.learn.baselines import BASELINES
+    from ur10fd.learn.windows import check_window
+
+    if c.checkpoint not in BASELINES:
+        resolve_checkpoint(c.checkpoint)
+        if c.window != 1:
+            _fail("window", c.window, "1 for a trained model (a window is a baseline's: checkpoint=bayes or ls)")
+    check_window(c.window)
     check_keys(c)
     sc = build_scenario(c)
     if not c.log:

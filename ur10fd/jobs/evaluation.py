@@ -56,10 +56,10 @@ def scenario_config(eval_cfg: DictConfig, diag, overrides: Sequence[str]) -> Dic
     return scen
 
 
-def check_servable(diag, scen: DictConfig, robot) -> None:
-    """Refuse a scenario the model cannot serve: other features, another robot."""
+def check_servable(diag, scen: DictConfig, robot, features: bool = True) -> None:
+    """Refuse a scenario the model cannot serve: other features (``features``: checked), another robot."""
     name = scen.features.name
-    if name != diag.feature:
+    if features and name != diag.feature:
         raise ValueError(f"features={name} cannot be served: {diag.source} was trained on features={diag.feature}")
     if robot.dof + 1 != len(diag.class_names) or robot.dof != diag.robot_dof:
         raise ValueError(f"robot={scen.robot.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")

@@ -10,7 +10,7 @@ import torch
 from ur10fd.config.build import Scenario, build_scenario
 from ur10fd.io.checkpoint import load_diagnoser
 from ur10fd.online.decision import DIAGNOSIS_FAILED, DecisionLogic, DecisionParams
-from ur10fd.online.sample import SampleDiagnoser
+from ur10fd.online.sample import BaselineSample, SampleDiagnoser
 from ur10fd.online.sources import PoseLogSource, ScenarioSource
 from ur10fd.online.stream import run_stream, summarise
 from ur10fd.online.views import LiveView, scopes_figure, write_trace_csv
@@ -37,7 +37,7 @@ def _joints(joint):
     return joint
 
 
-def run_monitor(cfg, out_dir: Path) -> dict:
+def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     """The whole monitor job: stream, then ``trace.csv``, ``scopes.png``, ``summary.json`` in
     ``out_dir``. Returns the summary.
 
@@ -54,16 +54,21 @@ def run_monitor(cfg, out_dir: Path) -> dict:
     torch.set_flush_denormal(True)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
-    diagnoser = load_diagnoser(cfg.checkpoint)
+    from ur10fd.jobs.evaluation import build_baseline, check_servable, is_baseline
+
     sc = build_scenario(cfg)
     robot = sc.robot
-    if robot.dof != diagnoser.robot_dof:
-        raise ValueError(f"robot.urdf={cfg.robot.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was trained "
-                         f"for {diagnoser.robot_dof}")
-    from ur10fd.jobs.evaluation import check_servable
-
-    check_servable(diagnoser, cfg, robot)  # the model's features and arm, or one line
-    diag = SampleDiagnoser(diagnoser, fast=cfg.fast, robot=robot)
+    if is_baseline(cfg.checkpoint):  # built for this scenario: it is told its noise and fault size
+        diagnoser = build_baseline(cfg.checkpoint, cfg, robot, cfg.window)
+        diag = BaselineSample(diagnoser, robot)
+    else:
+        diagnoser = load_diagnoser(cfg.checkpoint)
+        if robot.dof != diagnoser.robot_dof:
+            raise ValueError(f"robot.urdf={cfg.robot.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was "
+                             f"trained for {diagnoser.robot_dof}")
+        typed = overrides is None or any(o.split("=", 1)[0].lstrip("+~").split(".")[0] == "features" for o in overrides)
+        check_servable(diagnoser, cfg, robot, features=typed)  # its arm (and features if given), or one line
+        diag = SampleDiagnoser(diagnoser, fast=cfg.fast, robot=robot)
     source, onset, hz = build_source(cfg, sc)
     params = DecisionParams.from_config(cfg.decision)
     logic = DecisionLogic(diag.n_classes, params)

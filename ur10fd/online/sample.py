@@ -382,3 +382,37 @@ class SampleDiagnoser:
         if not err <= tol:
             raise RuntimeError(f"per-sample diagnosis differs from the batched stages by {err:.3g} (> {tol}); "
                                "run with fast=False and report it")
+
+
+class BaselineSample:
+    """A model-based baseline (``ur10fd.learn.baselines``: ``bayes``, ``ls``) as the monitor's
+    per-sample diagnoser: the baseline's posteriors of the sample, over its causal window of the
+    last ``baseline.window`` samples (state carried from call to call), and the ``residual``
+    features of the sample for the scopes. ``__call__(pose, nominal, q_cmd)`` like
+    :class:`SampleDiagnoser`."""
+
+    fast = False
+    computes_nominal = False
+
+    def __init__(self, baseline, robot: Robot):
+        from collections import deque
+
+        self.diagnoser, self.robot = baseline, robot
+        self.features: FeatureKind = get_features("residual")
+        self.n_features = self.features.dim_for(robot.dof)
+        self.n_classes = robot.dof + 1
+        self.window = int(getattr(baseline, "window", 1))
+        self._q: deque = deque(maxlen=self.window)
+        self._pose: deque = deque(maxlen=self.window)
+
+    @torch.no_grad()
+    def __call__(self, pose: np.ndarray, nominal: Optional[np.ndarray] = None, q_cmd: Optional[np.ndarray] = None):
+        if q_cmd is None:
+            raise ValueError("a baseline needs the commanded joints q_cmd")
+        self._q.append(np.asarray(q_cmd, dtype=np.float64).copy())
+        self._pose.append(np.asarray(pose, dtype=np.float64).copy())
+        Q = torch.from_numpy(np.stack(self._q))
+        P = torch.from_numpy(np.stack(self._pose))
+        post = self.diagnoser.diagnose(Q, P)[-1].numpy()
+        X = self.features.compute(Q[-1:], P[-1:], self.robot)[0].numpy()
+        return post, X, X
