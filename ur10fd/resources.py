@@ -24,7 +24,7 @@ SHIPPED_MODELS = {
 #: package file is refused, not served). A new entry in :data:`SHIPPED_MODELS` needs one here.
 SHIPPED_SHA256 = {
     "study": "54621b21eeed9ffb9ce720a160a5408d55da5845de8cee6ca9d6e17c2bcfd54c",
-    "workspace": "373d5e26916449668fcb7f1e503fa46fe3d89cc6b8cb9645647802cd702f9760",
+    "workspace": "38de8e2c4cd916501a4c8d1d842297c36525f54b638973181aa5e29b078da7fc",
 }
 
 
