@@ -55,8 +55,11 @@ def disturbance(scenario: dict) -> tuple[float, float]:
 
 
 def _key(e: dict) -> tuple:
+    """(test set, fault size, noise, disturbance, window, fault kind): the fault kind keeps the
+    study's positive ``offset`` (Table VI) apart from ``range``'s either sign."""
     s = e["scenario"]
-    return (e.get("test_set"), fault_size(s), noise(s), disturbance(s), int(e.get("window", 1)))
+    return (e.get("test_set"), fault_size(s), noise(s), disturbance(s), int(e.get("window", 1)),
+            (s.get("fault") or {}).get("name"))
 
 
 def _cell(runs: list[dict], metric=lambda r: r["metrics"]["accuracy"]) -> str:
@@ -85,7 +88,7 @@ def workspace_md(evals: list[dict], train: list[dict]) -> str:
            "`bayes`: the Bayes-optimal classifier knowing the kinematics, the noise and the fault size (the bound). "
            "`gap`: best model minus `bayes`, points.\n"]
     out += _training_section(train)
-    steady = [(k, v) for k, v in groups.items() if k[4] == (0.0, 1.0) or k[4][0] == 0.0]
+    steady = [(k, v) for k, v in groups.items() if k[4][0] == 0.0 and k[6] == "range"]
     sets = [s for s in SET_ORDER if any(k[1] == s for k, _ in steady)]
     for ts in sets:
         out.append(f"\n## {ts}\n")
@@ -133,7 +136,7 @@ def _training_section(train: list[dict]) -> list[str]:
 def _recall_sections(groups: dict) -> list[str]:
     out = []
     rows = sorted(((k, v) for k, v in groups.items() if k[0] == "workspace" and k[1] == "heldout_random"
-                   and k[3] == (0.0, 0.0) and k[4][0] == 0.0 and k[5] == 1), key=lambda kv: kv[0][2])
+                   and k[3] == (0.0, 0.0) and k[4][0] == 0.0 and k[5] == 1 and k[6] == "range"), key=lambda kv: kv[0][2])
     if not rows:
         return out
     names = rows[0][1][0]["class_names"]
@@ -147,7 +150,7 @@ def _recall_sections(groups: dict) -> list[str]:
 
 def _conditioning_section(groups: dict) -> list[str]:
     rows = [(k, v) for k, v in groups.items() if k[1] == "heldout_random" and k[3] == (0.0, 0.0)
-            and k[4][0] == 0.0 and k[5] == 1 and all("by_conditioning" in r for r in v)]
+            and k[4][0] == 0.0 and k[5] == 1 and k[6] == "range" and all("by_conditioning" in r for r in v)]
     if not rows:
         return []
     bins = rows[0][1][0]["by_conditioning"]["edges"]
@@ -164,14 +167,16 @@ def _conditioning_section(groups: dict) -> list[str]:
 
 def _table_vi_section(groups: dict, diags: list[str]) -> list[str]:
     rows = [(k, v) for k, v in groups.items() if k[1] == "study_path" and k[2] == 0.5 and k[3] == (0.0, 0.0)
-            and k[5] == 1 and any(kk[4][0] > 0.0 for kk, _ in groups.items() if kk[1] == "study_path")]
+            and k[5] == 1 and k[6] == "offset"]
     if not rows:
         return []
-    out = ["\n## Table VI redone: the study's path, 0.5 deg + A sin(2 pi f t), noise-free, one sample\n",
-           "The study reported 68-77 % here; its pose-only networks memorise the path.\n",
+    diags = [d for d in diags if any(k[0] == d for k, _ in rows)]
+    out = ["\n## Table VI redone: the study's path, +0.5 deg + A sin(2 pi f t), noise-free, one sample\n",
+           "The study's own setting (a positive offset, its sampling rate of 200 Hz, the whole path); it reported "
+           "68-77 % at A = 0.3 deg. `bayes` is not here: it knows constant faults only.\n",
            "| A deg | f Hz | " + " | ".join(diags) + " |", "| --- | --- | " + " | ".join("---" for _ in diags) + " |"]
     cells = sorted({(k[4], k[2], k[3], k[5]) for k, _ in rows})
     for dist, size, nz, w in cells:
-        vals = [_cell(groups.get((d, "study_path", size, nz, dist, w), [])) for d in diags]
+        vals = [_cell(groups.get((d, "study_path", size, nz, dist, w, "offset"), [])) for d in diags]
         out.append(f"| {dist[0]:g} | {dist[1]:g} | " + " | ".join(vals) + " |")
     return out

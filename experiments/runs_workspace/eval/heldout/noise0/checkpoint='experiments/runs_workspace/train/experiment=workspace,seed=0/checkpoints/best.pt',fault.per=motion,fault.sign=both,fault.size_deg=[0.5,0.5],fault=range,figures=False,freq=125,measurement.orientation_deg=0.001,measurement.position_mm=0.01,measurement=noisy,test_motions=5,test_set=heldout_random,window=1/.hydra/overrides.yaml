@@ -1,0 +1,13 @@
+- figures=False
+- freq=125
+- checkpoint='experiments/runs_workspace/train/experiment=workspace,seed=0/checkpoints/best.pt'
+- test_set=heldout_random
+- test_motions=5
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[0.5,0.5]
+- measurement=noisy
+- measurement.position_mm=0.01
+- measurement.orientation_deg=0.001
+- window=1

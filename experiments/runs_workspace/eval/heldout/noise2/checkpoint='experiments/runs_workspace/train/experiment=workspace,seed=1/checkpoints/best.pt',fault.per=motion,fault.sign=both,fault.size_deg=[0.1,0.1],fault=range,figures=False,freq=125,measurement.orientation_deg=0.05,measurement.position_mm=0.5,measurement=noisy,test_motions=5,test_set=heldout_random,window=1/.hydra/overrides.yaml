@@ -1,0 +1,13 @@
+- figures=False
+- freq=125
+- checkpoint='experiments/runs_workspace/train/experiment=workspace,seed=1/checkpoints/best.pt'
+- test_set=heldout_random
+- test_motions=5
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[0.1,0.1]
+- measurement=noisy
+- measurement.position_mm=0.5
+- measurement.orientation_deg=0.05
+- window=1

@@ -1,0 +1,11 @@
+- figures=False
+- freq=125
+- checkpoint='experiments/runs_workspace/train/experiment=workspace,seed=2/checkpoints/best.pt'
+- test_set=shifted_study
+- test_motions=10
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[1.0,1.0]
+- measurement=exact
+- window=1

@@ -1,0 +1,13 @@
+- figures=False
+- freq=125
+- checkpoint='experiments/runs_workspace/train/experiment=workspace,seed=2/checkpoints/best.pt'
+- test_set=study_path
+- test_motions=10
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[0.1,0.1]
+- measurement=noisy
+- measurement.position_mm=0.1
+- measurement.orientation_deg=0.01
+- window=1

@@ -1,0 +1,11 @@
+- figures=False
+- freq=125
+- checkpoint=ls
+- test_set=study_path
+- test_motions=10
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[0.5,0.5]
+- measurement=exact
+- window=1

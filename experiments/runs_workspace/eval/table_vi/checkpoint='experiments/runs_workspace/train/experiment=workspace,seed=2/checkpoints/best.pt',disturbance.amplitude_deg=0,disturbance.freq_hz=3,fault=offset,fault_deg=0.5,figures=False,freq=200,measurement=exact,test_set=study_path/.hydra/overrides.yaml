@@ -1,0 +1,9 @@
+- figures=False
+- freq=200
+- checkpoint='experiments/runs_workspace/train/experiment=workspace,seed=2/checkpoints/best.pt'
+- test_set=study_path
+- fault=offset
+- fault_deg=0.5
+- disturbance.amplitude_deg=0
+- disturbance.freq_hz=3
+- measurement=exact

@@ -1,0 +1,3 @@
+- experiment=workspace
+- seed=0
+- trainer.progress=none

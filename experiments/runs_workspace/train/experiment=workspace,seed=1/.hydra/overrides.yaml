@@ -1,0 +1,3 @@
+- experiment=workspace
+- seed=1
+- trainer.progress=none

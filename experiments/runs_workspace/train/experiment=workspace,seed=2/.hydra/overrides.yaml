@@ -1,0 +1,3 @@
+- experiment=workspace
+- seed=2
+- trainer.progress=none
