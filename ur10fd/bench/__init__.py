@@ -200,10 +200,10 @@ def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections
         res["trainer"] = bench_trainer(epochs=1 if quick else 5, repeats=2 if quick else 11)
     if "online" in sections:
         res["online"] = bench_online(samples=100 if quick else 5000, warmup=20 if quick else 500)
+    if "online_workspace" in sections:  # beside the other latency, before the sections that churn memory
+        res["online_workspace"] = bench_online_workspace(samples=100 if quick else 5000, warmup=20 if quick else 500)
     if "generation_workspace" in sections:
         res["generation_workspace"] = bench_generation_workspace(1024, 3 if quick else 21)
-    if "online_workspace" in sections:
-        res["online_workspace"] = bench_online_workspace(samples=100 if quick else 5000, warmup=20 if quick else 500)
     if "batched" in sections:
         from ur10fd.bench.batched import bench_batched
 
