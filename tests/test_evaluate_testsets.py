@@ -16,6 +16,7 @@ from ur10fd.resources import conf_dir
 CONF = str(conf_dir())
 register_schema()
 FIXED_01 = ["fault=range", "fault.size_deg=[0.1,0.1]", "fault.per=motion"]  # 0.1 deg, a sign per run
+FIXED_05 = ["fault=range", "fault.size_deg=[0.5,0.5]", "fault.per=motion"]
 
 
 def compose_cfg(name, overrides):
@@ -39,7 +40,7 @@ def runs(tmp_path_factory):
         "bayes_noisy_w10": ["checkpoint=bayes", "test_set=heldout_random", "test_motions=1", "freq=50", *FIXED_01,
                             "measurement=noisy", "measurement.position_mm=0.5", "measurement.orientation_deg=0.05",
                             "window=10"],
-        "study_shifted": ["checkpoint=study", "test_set=shifted_study", "test_motions=2", "freq=50"],
+        "study_shifted": ["checkpoint=study", "test_set=shifted_study", "test_motions=2", "freq=50", *FIXED_05],
         "study_path": ["checkpoint=study", "test_set=study_path", "freq=50"],
     }
     out = {k: run_eval(ov + ["figures=false"], root / k) for k, ov in grid.items()}
@@ -73,8 +74,10 @@ def test_workspace_md_is_generated_from_the_runs(runs):
     md = workspace_md(evals, train)
     assert "## heldout_random" in md and "## shifted_study" in md
     acc = r["bayes_noisy_w10"]["metrics"]["accuracy"]
-    assert f"| 0.1 | 0.5 mm / 0.05 deg | 10 |" in md and f"{100 * acc:.2f}" in md
+    assert "| 0.1 | 0.5 mm / 0.05 deg | 10 |" in md and f"{100 * acc:.2f}" in md
     assert "Where the near-singular configurations cost" in md
+    # the study's positive-offset runs on its path are Table VI's, not the either-sign tables'
+    assert "## Table VI redone" in md and "## study_path" not in md
 
 
 @pytest.mark.parametrize("overrides, message", [
@@ -108,7 +111,7 @@ def test_split_test_refuses_test_sets_and_windows(tmp_path):
 def test_metrics_json_records_the_test_set(runs):
     root, _ = runs
     m = json.loads((root / "study_shifted" / "metrics.json").read_text())
-    assert m["test_set"] == "shifted_study" and m["window"] == 1 and m["scenario"]["fault_text"] == "0.5 deg"
+    assert m["test_set"] == "shifted_study" and m["window"] == 1 and m["scenario"]["fault_text"] == "+-0.5 deg per motion"
 
 
 def test_report_keeps_the_two_studies_apart(runs, tmp_path):

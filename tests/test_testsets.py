@@ -48,12 +48,12 @@ def test_study_path_and_shifted_paths(ur10):
 
 @pytest.mark.parametrize("call, message", [
     (lambda r: make_test_set("nope", r), "test_set='nope' is not allowed"),
-    (lambda r: make_test_set("heldout_random", r, 0), "test_motions must be an integer in 1..1000"),
-    (lambda r: make_test_set("heldout_random", r, 2, seed=-1), "test_seed must be an integer in 0..9999"),
+    (lambda r: make_test_set("heldout_random", r, 0), "test_motions must be an integer in [1, 1000]"),
+    (lambda r: make_test_set("heldout_random", r, 2, seed=-1), "test_seed must be an integer in [0, 9999]"),
     (lambda r: make_test_set("study_path", load_robot("iiwa14")), "robot has 7 joints"),
 ])
 def test_test_set_refusals(ur10, call, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(".", r"\.")):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(".", r"\.").replace("[", r"\[")):
         call(ur10)
     assert sorted(TEST_SETS.names()) == ["heldout_random", "shifted_study", "study_path"]
 

@@ -4,6 +4,7 @@ the value and what is allowed."""
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any
 
 
@@ -35,3 +36,16 @@ def one_of(name: str, value: Any, allowed) -> Any:
     if value not in allowed:
         raise ValueError(f"{name} must be one of {', '.join(map(str, allowed))}; got {value!r}")
     return value
+
+
+def integer(name: str, value: Any, low: int, high: int) -> int:
+    """An integer (not a bool; anything with ``__index__``) in ``[low, high]``."""
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        v = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}") from None
+    if not low <= v <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return v

@@ -38,7 +38,6 @@ does. Build them with :func:`make_baseline` (``BASELINES`` registry).
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass
 from typing import Optional
 
@@ -85,16 +84,7 @@ def _number(name: str, value) -> float:
     return _checks.finite(name, value)
 
 
-def _int(name: str, value, low: int, high: int) -> int:
-    try:
-        if isinstance(value, bool):
-            raise TypeError
-        v = operator.index(value)
-    except TypeError:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}") from None
-    if not low <= v <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-    return v
+_int = _checks.integer  # the one integer check (ur10fd._checks)
 
 
 def _g(x: float) -> str:

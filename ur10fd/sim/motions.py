@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import copy
 import math
-import operator
 from typing import List, Optional
 
 import torch
@@ -38,16 +37,7 @@ _F64 = torch.float64
 # --------------------------------------------------------------------------------------------
 # Shared pieces
 # --------------------------------------------------------------------------------------------
-def _int(name: str, value, low: int, high: int) -> int:
-    try:
-        if isinstance(value, bool):
-            raise TypeError
-        v = operator.index(value)
-    except TypeError:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}") from None
-    if not low <= v <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-    return v
+_int = _checks.integer  # the one integer check (ur10fd._checks)
 
 
 def _number(name: str, value, positive: bool = False) -> float:

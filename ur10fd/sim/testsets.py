@@ -31,22 +31,14 @@ HELDOUT_SEED_BASE = 3_000_000_000
 MAX_MOTIONS = 1000
 
 
-def _int(name: str, value, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"{name} must be an integer in {low}..{high}, got {value!r}")
-    return value
-
-
 def _n(n) -> int:
-    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_MOTIONS:
-        raise ValueError(f"test_motions must be an integer in 1..{MAX_MOTIONS}, got {n!r}")
-    return n
+    return _checks.integer("test_motions", n, 1, MAX_MOTIONS)
 
 
 @TEST_SETS.register("heldout_random")
 def heldout_random(robot, n: int = 20, seed: int = 0) -> list[Trajectory]:
     """``n`` random motions of the ``trajectory=random`` family that no training run draws."""
-    n, seed = _n(n), _int("test_seed", seed, 0, 9999)
+    n, seed = _n(n), _checks.integer("test_seed", seed, 0, 9999)
     return [Random(seed=HELDOUT_SEED_BASE + seed * 100_000 + i, robot=robot) for i in range(n)]
 
 
@@ -64,7 +56,7 @@ def shifted_study(robot, n: int = 10, seed: int = 0, shift_deg: float = 20.0) ->
     n = _n(n)
     shift_deg = _checks.non_negative("shift_deg", shift_deg)
     _need_six(robot, "shifted_study")
-    g = torch.Generator().manual_seed(_int("test_seed", seed, 0, 9999) + 7919)
+    g = torch.Generator().manual_seed(_checks.integer("test_seed", seed, 0, 9999) + 7919)
     out = []
     for _ in range(n):
         shift = (torch.rand(6, generator=g, dtype=torch.float64) * 2 - 1) * float(shift_deg)
