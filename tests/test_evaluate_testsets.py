@@ -125,3 +125,16 @@ def test_report_keeps_the_two_studies_apart(runs, tmp_path):
     assert "table_vi.md" not in [p.name for p in written]
     with pytest.raises(ValueError, match="--only 'x' is not allowed"):
         write_report(root, tmp_path / "d", only="x")
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["checkpoint=bayes", "window=5", "fault=range", "fault.size_deg=[0.1,0.1]"],
+     "window=5 with fault.per=sample is not allowed"),
+    (["checkpoint=bayes", "window=100000", *FIXED_01], "window=100000 is not allowed here: it is longer than every run"),
+    (["checkpoint=study", "test_motions=3"], "test_motions= is not allowed without test_set="),
+    (["checkpoint=study", "test_set=heldout_random", "trajectory.duration_s=2"], "trajectory= is not allowed with test_set"),
+    (["checkpoint=workspace", "test_set=shifted_study", "test_motions=1", "onset_s=6"], "onset_s=6 is not allowed: a motion of"),
+])
+def test_evaluations_that_would_not_mean_what_they_say(tmp_path, overrides, message):
+    with pytest.raises(ValueError, match=message.replace("[", r"\[")):
+        run_eval(overrides + ["figures=false"], tmp_path / "e")

@@ -51,3 +51,34 @@ def test_the_monitor_takes_a_models_own_features_unless_told_otherwise(tmp_path)
     typed = ov + ["features=pose_rpy"]
     with pytest.raises(ValueError, match="features=pose_rpy cannot be served"):
         run_monitor(compose_config("monitor", typed), tmp_path / "b", typed)
+
+
+def test_the_monitor_job_windows_a_baseline_from_the_first_sample(tmp_path):
+    """The warm-up before the measured loop must not leave its samples in the window."""
+    import csv
+
+    from ur10fd.config.build import build_scenario
+    from ur10fd.config.compose import compose_config
+    from ur10fd.jobs.monitoring import build_source, run_monitor
+
+    ov = ["checkpoint=bayes", "window=10", "joint=5", "fault_deg=0.1", "measurement=noisy", "scopes=false",
+          "trajectory.duration_s=1"]
+    cfg = compose_config("monitor", ov)
+    run_monitor(cfg, tmp_path / "m", ov)
+    with open(tmp_path / "m" / "trace.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    got = np.array([[float(r[f"p_{c}"]) for c in range(7)] for r in rows])
+    source, _, _ = build_source(cfg, build_scenario(cfg))
+    b = make_baseline("bayes", load_robot(), fault_deg=0.1, position_mm=0.1, orientation_deg=0.01, window=10)
+    ref = b.diagnose(torch.from_numpy(source._q_cmd), torch.from_numpy(source._pose)).numpy()
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
+
+
+def test_a_baseline_on_a_log_is_refused(tmp_path):
+    from ur10fd.config.compose import compose_config
+    from ur10fd.jobs.monitoring import run_monitor
+
+    log = tmp_path / "x.csv"
+    log.write_text("timestamp\n0\n")
+    with pytest.raises(ValueError, match="checkpoint=bayes with log= is not allowed"):
+        run_monitor(compose_config("monitor", ["checkpoint=bayes", f"log={log}"]), tmp_path / "m")

@@ -97,6 +97,13 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
                              "split=all")
         if baseline or diag.config is None:
             raise ValueError("split=test needs a ur10fd checkpoint (this diagnoser has no recorded split); use split=all")
+    typed = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
+    if cfg.test_set is None and typed & {"test_motions", "test_seed"}:
+        raise ValueError(f"{sorted(typed & {'test_motions', 'test_seed'})[0]}= is not allowed without test_set=: "
+                         "it picks the motions of a named test set")
+    if cfg.test_set is not None and any(k.split(".")[0] == "trajectory" for k in typed):
+        raise ValueError(f"trajectory= is not allowed with test_set={cfg.test_set}: the test set brings its own "
+                         "motions (drop trajectory.*, or drop test_set= to score that trajectory)")
     scen = scenario_config(cfg, diag, overrides)
     check_keys(scen)
     sc = build_scenario(scen)
@@ -109,6 +116,9 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
                                                                         cfg.test_seed)
     for m in motions:
         check_memory(scen, dataclasses.replace(sc, trajectory=m), sc.robot.dof + 1, "the evaluation data set")
+        if cfg.test_set is not None and scen.onset_s >= m.duration_s:
+            raise ValueError(f"onset_s={scen.onset_s:g} is not allowed: a motion of test_set={cfg.test_set} lasts "
+                             f"{m.duration_s:g} s; the fault would never act")
     task = build("task", scen.task)
     if cfg.split == "test":
         # the training run's data set (ur10fd.learn.data.plant_dataset) and its test split
@@ -121,6 +131,9 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     else:
         logits, Y, Q = score_motions(diag, sc.plant(), motions, sc.sample_hz, cfg.window, int(scen.seed), task,
                                      native_window=baseline)
+    if logits.shape[0] == 0:
+        raise ValueError(f"window={cfg.window} is not allowed here: it is longer than every run "
+                         f"(at freq={scen.freq:g} Hz), so no sample has a full window")
     check_finite_logits(logits, diag.source)
     m = task.scores(logits, Y)
     names = task.output_names(robot.dof)
@@ -210,6 +223,9 @@ def build_baseline(name: str, scen: DictConfig, robot, window: int):
     from ur10fd.learn.baselines import make_baseline
 
     noise = measurement_noise(scen.measurement)
+    if window > 1 and scen.fault.get("name") == "range" and scen.fault.get("per") == "sample":
+        raise ValueError(f"checkpoint={name} window={window} with fault.per=sample is not allowed: the fault's sign is "
+                         "drawn per sample, a baseline's window assumes one fault over it; give fault.per=motion")
     params = {"position_mm": noise[0], "orientation_deg": noise[1], "window": window}
     if name == "bayes":
         params["fault_deg"] = known_fault_size(scen.fault)

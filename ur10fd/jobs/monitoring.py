@@ -58,6 +58,9 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
 
     sc = build_scenario(cfg)
     robot = sc.robot
+    if is_baseline(cfg.checkpoint) and cfg.log:
+        raise ValueError(f"checkpoint={cfg.checkpoint} with log= is not allowed: a baseline must be told the noise and "
+                         "fault size, which a recorded log does not state; run it on a scenario (no log=)")
     if is_baseline(cfg.checkpoint):  # built for this scenario: it is told its noise and fault size
         diagnoser = build_baseline(cfg.checkpoint, cfg, robot, cfg.window)
         diag = BaselineSample(diagnoser, robot)
@@ -78,6 +81,8 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
         for k in range(min(20, source.n)):
             _, q_cmd, pose, nominal = source.step(k)
             diag(pose, nominal, q_cmd)
+    if hasattr(diag, "reset"):  # a baseline's window must not hold the warm-up's samples
+        diag.reset()
     trace = run_stream(source, diag, logic, realtime=cfg.realtime, on_sample=live)
     truth = source.truth()
     summary = summarise(trace, truth, onset if onset is not None else 0.0, hz)

@@ -405,6 +405,11 @@ class BaselineSample:
         self._q: deque = deque(maxlen=self.window)
         self._pose: deque = deque(maxlen=self.window)
 
+    def reset(self) -> None:
+        """Forget the window (after a warm-up, before a new run)."""
+        self._q.clear()
+        self._pose.clear()
+
     @torch.no_grad()
     def __call__(self, pose: np.ndarray, nominal: Optional[np.ndarray] = None, q_cmd: Optional[np.ndarray] = None):
         if q_cmd is None:
