@@ -13,15 +13,9 @@ import numpy as np
 import pytest
 import torch
 
-from ur10fd.learn.baselines import (
-    BASELINES,
-    Bayes,
-    LeastSquares,
-    causal_window_sum,
-    make_baseline,
-    record_starts,
-    rotvec_deg,
-)
+from ur10fd.learn.baselines import BASELINES, Bayes, LeastSquares, make_baseline
+from ur10fd.learn.features import rotvec_deg
+from ur10fd.learn.windows import causal_window_sum, record_starts
 from ur10fd.sim.faults import Offset, inject
 from ur10fd.sim.jacobian import pose_jacobian, split_frames
 from ur10fd.sim.robot import load_robot

@@ -45,6 +45,8 @@ import numpy as np
 import torch
 
 from ur10fd import _checks
+from ur10fd.learn.features import rotvec_deg
+from ur10fd.learn.windows import causal_window_sum, record_starts
 from ur10fd.registry import Registry
 from ur10fd.sim.jacobian import MM_PER_DEG_PER_M_PER_RAD, pose_jacobian, split_frames
 from ur10fd.sim.robot import Robot
@@ -103,57 +105,9 @@ def _as_f64(name: str, x, shape_text: str) -> torch.Tensor:
     return x.detach().to("cpu", _F64)
 
 
-def causal_window_sum(x: torch.Tensor, window: int, starts: torch.Tensor) -> torch.Tensor:
-    """``out[k] = sum of x[i] for i in max(k - window + 1, starts[k]) .. k`` along dim 0 (x (N, ...),
-    starts (N,) int64: the first row of row k's record). Exact per-lag sums, no running total."""
-    out = x.clone()
-    n = x.shape[0]
-    idx = torch.arange(n)
-    for d in range(1, min(window, n)):
-        ok = (idx[d:] - d) >= starts[d:]
-        out[d:] += torch.where(ok.view(-1, *([1] * (x.ndim - 1))), x[:-d], torch.zeros((), dtype=x.dtype))
-    return out
-
-
-def record_starts(t_s: Optional[torch.Tensor], n: int) -> torch.Tensor:
-    """(N,) int64: the first row of each row's record (a record ends where time goes backwards)."""
-    idx = torch.arange(n)
-    if t_s is None or n == 0:
-        return torch.zeros(n, dtype=torch.int64)
-    new = torch.zeros(n, dtype=torch.bool)
-    new[1:] = t_s[1:] < t_s[:-1]
-    return torch.cummax(torch.where(new, idx, torch.zeros_like(idx)), dim=0).values
-
-
 def _antisym(M: torch.Tensor) -> torch.Tensor:
     """(..., 3, 3) -> (..., 3): the axial vector of M's antisymmetric part (``sin(angle) axis`` of a rotation)."""
     return 0.5 * torch.stack((M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]), -1)
-
-
-def _half_trace(M: torch.Tensor) -> torch.Tensor:
-    """(..., 3, 3) -> (...): ``(trace - 1) / 2``, the cosine of a rotation's angle."""
-    return 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
-
-
-def _rotvec_deg_from(v: torch.Tensor, cos: torch.Tensor) -> torch.Tensor:
-    """The rotation vector (deg) of a rotation from its ``sin(angle) axis`` (..., 3) and ``cos(angle)``
-    (...); accurate (to ~1e-16 rad absolute) where the angle is under 90 deg."""
-    sin = torch.linalg.vector_norm(v, dim=-1)
-    small = sin < 1e-8
-    scale = torch.where(small, 1.0 + sin * sin / 6.0, torch.atan2(sin, cos) / torch.where(small, torch.ones_like(sin), sin))
-    return v * torch.rad2deg(scale)[..., None]
-
-
-def rotvec_deg(M: torch.Tensor) -> torch.Tensor:
-    """(..., 3, 3) rotations -> (..., 3) rotation vectors in degrees: from the antisymmetric part
-    and the trace where the angle is under 90 deg (cheap, accurate), else
-    :func:`ur10fd.sim.rotations.matrix_to_rotvec`."""
-    cos = _half_trace(M)
-    out = _rotvec_deg_from(_antisym(M), cos)
-    wide = cos < 0.0
-    if bool(wide.any()):
-        out[wide] = torch.rad2deg(matrix_to_rotvec(M[wide]))
-    return out
 
 
 # --------------------------------------------------------------------------------------------
