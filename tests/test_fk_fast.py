@@ -129,3 +129,17 @@ def test_rounded_right_angles_keep_float32_finite(tmp_path):
         ref = robot.fk_reference(q)
         assert (robot.fk(q) - ref).abs().max() <= TOL[torch.float64]
         assert (robot.fk(q.float()).double() - ref).abs().max() <= TOL[torch.float32]
+
+
+@pytest.mark.parametrize("name", ["ur10", "ur5", "ur3", "iiwa14"])
+def test_compiled_chain_equals_robot_fk(name):
+    from ur10fd.sim.fk import compile_chain
+    from ur10fd.sim.robot import load_robot
+
+    robot = load_robot(name)
+    fk = compile_chain(robot.folded_transforms)
+    q = (torch.rand(16, robot.dof, generator=torch.Generator().manual_seed(3), dtype=torch.float64) - 0.5) * 4 * math.pi
+    ref = robot.fk(q)[:, :3, :].reshape(16, 12)
+    got = torch.tensor([fk([math.cos(v) for v in row], [math.sin(v) for v in row]) for row in q.tolist()],
+                       dtype=torch.float64)
+    assert float((got - ref).abs().max()) < 1e-12

@@ -12,7 +12,7 @@ from ur10fd.io.checkpoint import Diagnoser
 from ur10fd.learn.features import POLAR_FLOOR_DEG, POLAR_FLOOR_MM, FeatureKind, get_features
 from ur10fd.learn.models import ACTIVATIONS, FeedForward
 from ur10fd.learn.normalisation import MinMaxScaler, ZScoreScaler
-from ur10fd.sim.fk import SampleKinematics  # noqa: F401 (the per-sample kinematics, re-exported)
+from ur10fd.sim.fk import SampleKinematics, compile_chain  # noqa: F401 (SampleKinematics re-exported)
 from ur10fd.sim.kinematics import Robot
 
 #: The feature kinds the NumPy fast path computes itself.
@@ -85,68 +85,6 @@ def _affine_scaler(scaler) -> Optional[tuple[np.ndarray, np.ndarray, Optional[tu
 
 #: Entries of a folded constant at most this large are rounding residue of an exact zero (as in
 #: ur10fd.sim.fk); the compiled chain skips them (a pose changes by less than 1e-15).
-_CHAIN_ZERO = 1e-15
-
-
-class _ChainEmitter:
-    """Straight-line Python for a product of linear forms: an entry is ``(coef, vars)`` (a
-    constant, or a constant times one variable) until a sum or a product of variables needs a
-    temporary, which is emitted as one line."""
-
-    def __init__(self):
-        self.lines: list[str] = []
-
-    def entry(self, terms: list) -> tuple:
-        acc: dict = {}
-        for coef, names in terms:
-            if abs(coef) > _CHAIN_ZERO:
-                acc[names] = acc.get(names, 0.0) + coef
-        kept = [(c, v) for v, c in acc.items() if abs(c) > _CHAIN_ZERO]
-        if not kept:
-            return (0.0, ())
-        if len(kept) == 1 and len(kept[0][1]) <= 1:
-            return kept[0]
-        name = f"t{len(self.lines)}"
-        self.lines.append(f"    {name} = " + " + ".join(self._term(c, v) for c, v in kept))
-        return (1.0, (name,))
-
-    @staticmethod
-    def _term(c: float, names: tuple) -> str:
-        if not names:
-            return repr(float(c))
-        f = "*".join(names)
-        return f if c == 1.0 else f"-{f}" if c == -1.0 else f"{float(c)!r}*{f}"
-
-
-def compile_chain(consts64: torch.Tensor) -> Callable[[list, list], tuple]:
-    """The forward kinematics ``C_0 Rz(q_1) C_1 ... Rz(q_n) C_n`` of folded float64 constants
-    (``Robot.folded_transforms``) as one generated Python function ``fk(cos, sin)`` -> the pose's
-    rows 0-2 as 12 floats, row-major: straight-line arithmetic on floats, the exact zeros and
-    unit factors of the constants (a UR arm's are mostly permutations) folded away. The same
-    product as :class:`SampleKinematics` in a few microseconds instead of a dozen NumPy calls."""
-    C = consts64.to(torch.float64).numpy()
-    dof = C.shape[0] - 1
-    em = _ChainEmitter()
-
-    def times(e, coef, var=None):
-        return (e[0] * coef, e[1] + ((var,) if var else ()))
-
-    A = [[(float(C[0, r, j]), ()) for j in range(4)] for r in range(3)]
-    for i in range(dof):
-        c, s = f"c{i}", f"s{i}"
-        B = [[em.entry([times(a[0], 1.0, c), times(a[1], 1.0, s)]),  # T Rz(q): columns 0 and 1 turn
-              em.entry([times(a[1], 1.0, c), times(a[0], -1.0, s)]), a[2], a[3]] for a in A]
-        K = C[i + 1]
-        A = [[em.entry([times(b[k], float(K[k, j])) for k in range(3)] + ([b[3]] if j == 3 else []))
-              for j in range(4)] for b in B]  # T C_i (rows 0-2 of a rigid transform)
-    unpack = [f"    {', '.join(f'{x}{i}' for i in range(dof))}{',' if dof == 1 else ''} = {x}" for x in ("c", "s")]
-    out = ", ".join(_ChainEmitter._term(*A[r][j]) for r in range(3) for j in range(4))
-    src = "\n".join(["def fk(c, s):", *unpack, *em.lines, f"    return ({out})"])
-    namespace: dict = {}
-    exec(compile(src, "<ur10fd.online.sample.compile_chain>", "exec"), namespace)  # noqa: S102 (our own numbers only)
-    return namespace["fk"]
-
-
 class SampleDiagnoser:
     """Pose -> features -> the training scaler -> network -> posteriors, for one sample.
     ``__call__(pose (4, 4), nominal=None, q_cmd=None)`` returns ``(posteriors (C,), features (F,),

@@ -5,7 +5,9 @@
 on (4, N) tensors (every joint rotation mixes two columns of the running rotation, no 4x4
 products): :meth:`ur10fd.sim.robot.Robot.fk`. :class:`SampleKinematics` evaluates the same product
 for one configuration on preallocated NumPy buffers (the online monitor's per-sample path, and
-the program's own path for a handful of poses, where torch's per-operation overhead dominates).
+the program's own path for a handful of poses, where torch's per-operation overhead dominates);
+:func:`compile_chain` generates the same product as straight-line float arithmetic (the monitor's
+fused residual features compute the nominal pose with it in a few microseconds).
 pytorch-kinematics' FK (``Robot.fk_reference``) and the closed-form DH product
 (:func:`ur10fd.sim.dh.dh_fk`) are the references both are tested against.
 """
@@ -13,7 +15,7 @@ pytorch-kinematics' FK (``Robot.fk_reference``) and the closed-form DH product
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 import torch
@@ -200,3 +202,68 @@ class SampleKinematics:
         err = max(float(np.abs(self(q[k].numpy()) - ref[k]).max()) for k in range(n))
         if err > 1e-12:
             raise RuntimeError(f"per-sample kinematics differs from robot.fk by {err:.3g}; fix SampleKinematics")
+
+
+# --------------------------------------------------------------------------------------------
+# The chain as straight-line float arithmetic (the monitor's fused residual path)
+# --------------------------------------------------------------------------------------------
+_CHAIN_ZERO = 1e-15
+
+
+class _ChainEmitter:
+    """Straight-line Python for a product of linear forms: an entry is ``(coef, vars)`` (a
+    constant, or a constant times one variable) until a sum or a product of variables needs a
+    temporary, which is emitted as one line."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def entry(self, terms: list) -> tuple:
+        acc: dict = {}
+        for coef, names in terms:
+            if abs(coef) > _CHAIN_ZERO:
+                acc[names] = acc.get(names, 0.0) + coef
+        kept = [(c, v) for v, c in acc.items() if abs(c) > _CHAIN_ZERO]
+        if not kept:
+            return (0.0, ())
+        if len(kept) == 1 and len(kept[0][1]) <= 1:
+            return kept[0]
+        name = f"t{len(self.lines)}"
+        self.lines.append(f"    {name} = " + " + ".join(self._term(c, v) for c, v in kept))
+        return (1.0, (name,))
+
+    @staticmethod
+    def _term(c: float, names: tuple) -> str:
+        if not names:
+            return repr(float(c))
+        f = "*".join(names)
+        return f if c == 1.0 else f"-{f}" if c == -1.0 else f"{float(c)!r}*{f}"
+
+
+def compile_chain(consts64: torch.Tensor) -> Callable[[list, list], tuple]:
+    """The forward kinematics ``C_0 Rz(q_1) C_1 ... Rz(q_n) C_n`` of folded float64 constants
+    (``Robot.folded_transforms``) as one generated Python function ``fk(cos, sin)`` -> the pose's
+    rows 0-2 as 12 floats, row-major: straight-line arithmetic on floats, the exact zeros and
+    unit factors of the constants (a UR arm's are mostly permutations) folded away. The same
+    product as :class:`SampleKinematics` in a few microseconds instead of a dozen NumPy calls."""
+    C = consts64.to(torch.float64).numpy()
+    dof = C.shape[0] - 1
+    em = _ChainEmitter()
+
+    def times(e, coef, var=None):
+        return (e[0] * coef, e[1] + ((var,) if var else ()))
+
+    A = [[(float(C[0, r, j]), ()) for j in range(4)] for r in range(3)]
+    for i in range(dof):
+        c, s = f"c{i}", f"s{i}"
+        B = [[em.entry([times(a[0], 1.0, c), times(a[1], 1.0, s)]),  # T Rz(q): columns 0 and 1 turn
+              em.entry([times(a[1], 1.0, c), times(a[0], -1.0, s)]), a[2], a[3]] for a in A]
+        K = C[i + 1]
+        A = [[em.entry([times(b[k], float(K[k, j])) for k in range(3)] + ([b[3]] if j == 3 else []))
+              for j in range(4)] for b in B]  # T C_i (rows 0-2 of a rigid transform)
+    unpack = [f"    {', '.join(f'{x}{i}' for i in range(dof))}{',' if dof == 1 else ''} = {x}" for x in ("c", "s")]
+    out = ", ".join(_ChainEmitter._term(*A[r][j]) for r in range(3) for j in range(4))
+    src = "\n".join(["def fk(c, s):", *unpack, *em.lines, f"    return ({out})"])
+    namespace: dict = {}
+    exec(compile(src, "<ur10fd.sim.fk.compile_chain>", "exec"), namespace)  # noqa: S102 (our own numbers only)
+    return namespace["fk"]
