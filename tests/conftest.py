@@ -19,6 +19,20 @@ def robot():
 
 
 @pytest.fixture(scope="session")
+def ur10():
+    from ur10fd.sim.robot import load_robot
+
+    return load_robot("ur10")
+
+
+@pytest.fixture(scope="session")
+def iiwa():
+    from ur10fd.sim.robot import load_robot
+
+    return load_robot("iiwa14")
+
+
+@pytest.fixture(scope="session")
 def exported_path():
     """The study's exported network, as shipped inside the package (``checkpoint=study``)."""
     from ur10fd.resources import shipped_model

@@ -18,21 +18,12 @@ from ur10fd.learn.features import rotvec_deg
 from ur10fd.learn.windows import causal_window_sum, record_starts
 from ur10fd.sim.faults import Offset, inject
 from ur10fd.sim.jacobian import pose_jacobian, split_frames
-from ur10fd.sim.robot import load_robot
 from ur10fd.sim.rotations import matrix_to_rotvec, rotvec_to_matrix
 from ur10fd.sim.trajectory import make_trajectory
 
 F64 = torch.float64
 
 
-@pytest.fixture(scope="module")
-def ur10():
-    return load_robot("ur10")
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_robot("iiwa14")
 
 
 def _robot(request, name):

@@ -4,24 +4,13 @@
 import json
 
 import pytest
-from hydra import compose, initialize_config_dir
-
 from ur10fd import jobs
-from ur10fd.config.schema import register_schema
+from ur10fd.config.compose import compose_config as compose_cfg
 from ur10fd.jobs.evaluation import validate_eval
 from ur10fd.jobs.report import load_runs
 from ur10fd.jobs.workspace_report import workspace_md
-from ur10fd.resources import conf_dir
-
-CONF = str(conf_dir())
-register_schema()
 FIXED_01 = ["fault=range", "fault.size_deg=[0.1,0.1]", "fault.per=motion"]  # 0.1 deg, a sign per run
 FIXED_05 = ["fault=range", "fault.size_deg=[0.5,0.5]", "fault.per=motion"]
-
-
-def compose_cfg(name, overrides):
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        return compose(name, overrides=list(overrides))
 
 
 def run_eval(overrides, out):

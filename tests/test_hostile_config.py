@@ -2,7 +2,6 @@
 line (a ValueError) before any work, never a traceback, and never a job that would not fit in
 memory."""
 
-import math
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -11,6 +10,7 @@ from hypothesis import strategies as st
 from ur10fd.config.monitor import validate as validate_monitor
 from ur10fd.config.schema import validate
 from ur10fd.jobs.entry import check_overrides
+from override_text import override_text
 
 KEYS = ["freq", "fault_deg", "disturbance.amplitude_deg", "disturbance.freq_hz", "onset_s", "seed",
         "memory_budget_gb", "trajectory.duration_s", "trajectory.start_deg", "trajectory.end_deg",
@@ -26,16 +26,6 @@ atoms = st.one_of(numbers, st.text(alphabet="abc_xyz019.-/ ", max_size=12), st.b
 values = st.one_of(atoms, st.lists(numbers, max_size=8), st.text(max_size=20))
 
 
-def _text(v) -> str:
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v == math.inf else "-inf" if v == -math.inf else repr(v))
-    if isinstance(v, list):
-        return "[" + ",".join(_text(x) for x in v) + "]"
-    return str(v)
 
 
 def _one_line_or_accepted(args, check, entry="train"):
@@ -51,7 +41,7 @@ def _one_line_or_accepted(args, check, entry="train"):
 @settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(KEYS), value=values)
 def test_any_training_override_is_accepted_or_refused_in_one_line(key, value):
-    _one_line_or_accepted([f"{key}={_text(value)}"], validate)
+    _one_line_or_accepted([f"{key}={override_text(value)}"], validate)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -59,7 +49,7 @@ def test_any_training_override_is_accepted_or_refused_in_one_line(key, value):
                             "decision.enter", "decision.exit", "decision.smoothing", "recording.position_unit",
                             "log", "threads"]), value=values)
 def test_any_monitor_override_is_accepted_or_refused_in_one_line(key, value):
-    _one_line_or_accepted(["checkpoint=study", f"{key}={_text(value)}"], validate_monitor, "monitor")
+    _one_line_or_accepted(["checkpoint=study", f"{key}={override_text(value)}"], validate_monitor, "monitor")
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -114,4 +104,4 @@ def test_a_disturbance_is_a_fault_even_without_an_offset():
 @settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(KEYS), value=values)
 def test_many_training_overrides_are_accepted_or_refused_in_one_line(key, value):
-    _one_line_or_accepted([f"{key}={_text(value)}"], validate)
+    _one_line_or_accepted([f"{key}={override_text(value)}"], validate)

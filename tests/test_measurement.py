@@ -19,6 +19,7 @@ from ur10fd.sim.measurement import MEASUREMENTS, Exact, Noisy, make_measurement
 from ur10fd.sim.plant import Plant
 from ur10fd.sim.rotations import matrix_to_rotvec, rotvec_to_matrix
 from ur10fd.sim.trajectory import make_trajectory
+from override_text import override_text
 
 N = 100_000
 
@@ -235,16 +236,6 @@ _values = st.one_of(_numbers, st.lists(_numbers, max_size=4), st.lists(st.lists(
                     st.text(alphabet="abc_-019.", max_size=8), st.booleans(), st.none())
 
 
-def _text(v) -> str:
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v == math.inf else "-inf" if v == -math.inf else repr(v))
-    if isinstance(v, list):
-        return "[" + ",".join(_text(x) for x in v) + "]"
-    return str(v)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -255,6 +246,6 @@ def _text(v) -> str:
 def test_any_new_kind_override_is_accepted_or_refused_in_one_line(key, value):
     group = ["measurement=noisy"] if key.startswith("measurement") else ["fault=range"]
     try:
-        check_overrides([*group, f"{key}={_text(value)}"], "train", validate)
+        check_overrides([*group, f"{key}={override_text(value)}"], "train", validate)
     except ValueError as exc:
         assert str(exc) and "\n" not in str(exc)

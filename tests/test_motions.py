@@ -20,14 +20,6 @@ HZ = 1000.0
 STUDY_CSV = Path(__file__).resolve().parent / "data" / "motions" / "study_path.csv"
 
 
-@pytest.fixture(scope="module")
-def ur10():
-    return load_robot("ur10")
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_robot("iiwa14")
 
 
 def _fine(traj, hz: float = HZ):

@@ -10,11 +10,6 @@ from ur10fd.sim.testsets import HELDOUT_SEED_BASE, TEST_SETS, make_test_set
 from ur10fd.sim.trajectory import SEED_END_DEG, SEED_START_DEG
 
 
-@pytest.fixture(scope="module")
-def ur10():
-    return load_robot()
-
-
 def test_heldout_random_motions_are_distinct_reproducible_and_not_training_seeds(ur10):
     a = make_test_set("heldout_random", ur10, 4)
     b = make_test_set("heldout_random", ur10, 4)

@@ -22,7 +22,7 @@ from ur10fd.jobs.training import _per_class_auc
 from ur10fd.learn import windows
 from ur10fd.learn.data import stratified_split
 from ur10fd.learn.metrics import roc_curves
-from ur10fd.sim.faults import joint_mask
+from ur10fd.sim.faults import class_masks
 from ur10fd.sim.testsets import make_test_set
 
 #: Scenario keys that are not inside a component group.
@@ -122,7 +122,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     task = build("task", scen.task)
     if cfg.split == "test":
         # the training run's data set (ur10fd.learn.data.plant_dataset) and its test split
-        s = sc.plant().along(sc.trajectory, sc.sample_hz, _class_masks(robot.dof),
+        s = sc.plant().along(sc.trajectory, sc.sample_hz, class_masks(robot.dof),
                              torch.Generator().manual_seed(int(scen.seed)))
         y = torch.arange(robot.dof + 1).repeat_interleave(len(s) // (robot.dof + 1))
         _, _, idx = stratified_split(y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
@@ -170,10 +170,6 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     return result
 
 
-def _class_masks(dof: int) -> torch.Tensor:
-    return torch.stack([joint_mask(c, dof) for c in range(dof + 1)])  # (C, dof): no fault, then each joint
-
-
 def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int, task,
                   native_window: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
     """Every class over every motion through the plant, one plant call and one diagnosis per
@@ -181,7 +177,7 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
     targets (M,)). The plant's randomness is seeded by ``seed`` and the motion's index.
     ``native_window``: the diagnoser windows itself (a baseline built with ``window``); otherwise
     its per-sample log-posteriors are summed over the window (:mod:`ur10fd.learn.windows`)."""
-    masks = _class_masks(plant.dof)
+    masks = class_masks(plant.dof)
     out, targets, q_kept = [], [], []
     for i, motion in enumerate(motions):
         g = torch.Generator().manual_seed(seed * 1_000_003 + i)

@@ -18,7 +18,7 @@ import torch
 from ur10fd import _checks
 from ur10fd.learn.features import get_features
 from ur10fd.learn.normalisation import Scaler
-from ur10fd.sim.faults import Fault, Offset, joint_mask
+from ur10fd.sim.faults import Fault, Offset, class_masks
 from ur10fd.sim.kinematics import Robot, load_robot
 from ur10fd.sim.measurement import Measurement
 from ur10fd.sim.plant import Plant
@@ -69,7 +69,7 @@ def plant_dataset(plant: Plant, trajectory: Trajectory, sample_hz: float, featur
     ``seed`` seeds the measurement's randomness (none for ``exact``)."""
     feats = get_features(feature)
     classes = list(range(plant.dof + 1)) if classes is None else [int(c) for c in classes]
-    masks = torch.stack([joint_mask(c, plant.dof) for c in classes])  # (C, dof)
+    masks = class_masks(plant.dof, classes)
     s = plant.along(trajectory, sample_hz, masks, torch.Generator().manual_seed(int(seed)))
     T = len(s) // len(classes)
     y = torch.tensor(classes, dtype=torch.int64).repeat_interleave(T)

@@ -281,6 +281,12 @@ def joint_mask(joints: JointsLike, dof: int) -> torch.Tensor:
     return mask
 
 
+def class_masks(dof: int, classes: Optional[Sequence[int]] = None) -> torch.Tensor:
+    """(C, dof) bool: the faulty-joint mask of each single-fault class (default: 0 = no fault,
+    then joints 1..dof)."""
+    return torch.stack([joint_mask(int(c), dof) for c in (range(dof + 1) if classes is None else classes)])
+
+
 def label_from_mask(mask: torch.Tensor) -> torch.Tensor:
     """Single-label class of a (..., dof) mask: 0 if no joint is faulty, else the 1-based joint.
     Raises if any row has several faulty joints (that task is multi-label)."""
