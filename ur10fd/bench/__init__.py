@@ -124,6 +124,16 @@ def evaluate_targets(res: dict) -> dict:
     return out
 
 
+def _generation_line(label: str, g: dict) -> str:
+    return (f"{label}: {g['samples_per_s']:,.0f} samples/s (batch {g['batch_size']}), "
+            f"draw {g['draw_ms']:.2f} ms vs step {g['step_ms']:.2f} ms")
+
+
+def _online_line(label: str, o: dict) -> str:
+    return (f"{label}: p50 {o['p50_us']:.1f} us, p99 {o['p99_us']:.1f} us "
+            f"(diagnosis alone p99 {o['diagnosis_p99_us']:.1f} us)")
+
+
 def table(res: dict) -> str:
     lines = ["| FK dtype | batch | Robot.fk poses/s | numpy DH poses/s | fk / numpy | pytorch-kinematics / numpy |",
              "| --- | ---: | ---: | ---: | ---: | ---: |"]
@@ -141,27 +151,22 @@ def table(res: dict) -> str:
         lines.append(f"| {t['what']} | {fmt[key].format(t['value'])} | {t['target'] or '-'} | {met} |")
     extra = []
     if res.get("generation"):
-        g = res["generation"]
-        extra.append(f"generation: {g['samples_per_s']:,.0f} samples/s (batch {g['batch_size']}), "
-                     f"draw {g['draw_ms']:.2f} ms vs step {g['step_ms']:.2f} ms")
+        extra.append(_generation_line("generation", res["generation"]))
     if res.get("trainer"):
         t = res["trainer"]
         extra.append(f"trainer: {t['trainer_epoch_ms']:.2f} ms/epoch vs bare {t['bare_epoch_ms']:.2f} ms/epoch")
     if res.get("online"):
-        o = res["online"]
-        extra.append(f"online: p50 {o['p50_us']:.1f} us, p99 {o['p99_us']:.1f} us (diagnosis alone p99 {o['diagnosis_p99_us']:.1f} us)")
+        extra.append(_online_line("online", res["online"]))
     if res.get("memory"):
         m = res["memory"]
         extra.append(f"memory: peak RSS {m['peak_rss_mb']:.0f} MB, imports alone {m['baseline_import_rss_mb']:.0f} MB "
                      f"({m['epochs']} epochs on {m['n_train']} samples, {m['wall_s']:.1f} s)")
     if res.get("generation_workspace"):
         g = res["generation_workspace"]
-        extra.append(f"generation (workspace, fresh random motions, {g['features']}): {g['samples_per_s']:,.0f} samples/s "
-                     f"(batch {g['batch_size']}), draw {g['draw_ms']:.2f} ms vs step {g['step_ms']:.2f} ms")
+        extra.append(_generation_line(f"generation (workspace, fresh random motions, {g['features']})", g))
     if res.get("online_workspace"):
         o = res["online_workspace"]
-        extra.append(f"online (workspace, {o['features']}, fast path {o['fast_path']}): p50 {o['p50_us']:.1f} us, "
-                     f"p99 {o['p99_us']:.1f} us (diagnosis alone p99 {o['diagnosis_p99_us']:.1f} us)")
+        extra.append(_online_line(f"online (workspace, {o['features']}, fast path {o['fast_path']})", o))
     for r in res.get("batched", []):
         if "error" in r:
             extra.append(f"batched {r['mode']}: {r['error']}")

@@ -106,25 +106,8 @@ def _data(K: int, batch: int = BATCH, real: bool = True):
 def _plain(member, X: torch.Tensor, y: torch.Tensor) -> dict[str, Callable[[], object]]:
     """One plain job: the job's bpnn, nn.CrossEntropyLoss, the project's (fused) adam."""
     model = copy.deepcopy(member)
-    opt = build_optimizer("adam", model.parameters(), lr=0.01)
     loss_fn = torch.nn.CrossEntropyLoss()
-
-    def fwd():
-        with torch.no_grad():
-            return model(X)
-
-    def fb():
-        opt.zero_grad(set_to_none=True)
-        loss = loss_fn(model(X), y)
-        loss.backward()
-        return loss
-
-    def step():
-        loss = fb()
-        opt.step()
-        return loss
-
-    return {"forward": fwd, "forward_backward": fb, "step": step}
+    return _autograd_phases(lambda: model(X), lambda out: loss_fn(out, y), list(model.parameters()))
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,8 +29,13 @@ from ur10fd.sim.testsets import make_test_set
 SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed")
 
 
+def override_keys(overrides: Sequence[str]) -> list:
+    """The keys of command-line overrides (``+key=``, ``~key`` and ``key=`` alike), in order."""
+    return [o.split("=", 1)[0].lstrip("+~") for o in overrides]
+
+
 def _scenario_keys(overrides: Sequence[str]) -> set:
-    return {k for k in (o.split("=", 1)[0].lstrip("+~") for o in overrides) if _is_scenario_key(k)}
+    return {k for k in override_keys(overrides) if _is_scenario_key(k)}
 
 
 def _is_scenario_key(key: str) -> bool:
@@ -46,7 +51,7 @@ def scenario_config(eval_cfg: DictConfig, diag, overrides: Sequence[str]) -> Dic
     base = OmegaConf.create(upgrade_config(source) if source else
                             OmegaConf.to_container(compose_config("train"), resolve=False))
     ev = OmegaConf.to_container(eval_cfg, resolve=False)
-    keys = [o.split("=", 1)[0].lstrip("+~") for o in overrides]
+    keys = override_keys(overrides)
     for key in sorted((k for k in keys if _is_scenario_key(k)), key=lambda k: "." in k):  # groups first
         OmegaConf.update(base, key, OmegaConf.select(OmegaConf.create(ev), key), merge=False)
     base.resume = None  # the run it came from may have resumed from a file that has moved since
@@ -87,7 +92,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     diag = None if baseline else load_diagnoser(cfg.checkpoint, cfg.which)
     if cfg.which == "last" and (baseline or diag.kind != "checkpoint"):
         raise ValueError(f"which=last needs a ur10fd last.pt checkpoint: {cfg.checkpoint} has one set of weights")
-    changed = sorted({o.split("=", 1)[0].lstrip("+~") for o in overrides} & _scenario_keys(overrides))
+    typed = set(override_keys(overrides))
+    changed = sorted(_scenario_keys(overrides))
     if cfg.split == "test":
         if changed:
             raise ValueError(f"split=test is the training run's own test split; with {', '.join(changed)} changed it is "
@@ -97,7 +103,6 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
                              "split=all")
         if baseline or diag.config is None:
             raise ValueError("split=test needs a ur10fd checkpoint (this diagnoser has no recorded split); use split=all")
-    typed = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
     if cfg.test_set is None and typed & {"test_motions", "test_seed"}:
         raise ValueError(f"{sorted(typed & {'test_motions', 'test_seed'})[0]}= is not allowed without test_set=: "
                          "it picks the motions of a named test set")

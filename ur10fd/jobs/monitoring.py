@@ -54,7 +54,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     torch.set_flush_denormal(True)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
-    from ur10fd.jobs.evaluation import build_baseline, check_servable, is_baseline
+    from ur10fd.jobs.evaluation import build_baseline, check_servable, is_baseline, override_keys
 
     sc = build_scenario(cfg)
     robot = sc.robot
@@ -69,7 +69,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
         if robot.dof != diagnoser.robot_dof:
             raise ValueError(f"robot.urdf={cfg.robot.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was "
                              f"trained for {diagnoser.robot_dof}")
-        typed = overrides is None or any(o.split("=", 1)[0].lstrip("+~").split(".")[0] == "features" for o in overrides)
+        typed = overrides is None or any(k.split(".")[0] == "features" for k in override_keys(overrides))
         check_servable(diagnoser, cfg, robot, features=typed)  # its arm (and features if given), or one line
         diag = SampleDiagnoser(diagnoser, fast=cfg.fast, robot=robot)
     source, onset, hz = build_source(cfg, sc)
