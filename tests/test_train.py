@@ -294,7 +294,7 @@ def test_rate_too_low_for_a_split_is_refused(tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["+fredq=1"], "+fredq is not allowed"),
-    (["-m", "hydra/launcher=nope"], "hydra/launcher=nope is not allowed: must be one of basic, joblib"),
+    (["-m", "hydra/launcher=nope"], "hydra/launcher=nope is not allowed: must be one of basic, batched, joblib"),
 ])
 def test_more_bad_overrides(args, message):
     with pytest.raises(ValueError, match=message.replace("+", r"\+")):

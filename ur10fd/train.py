@@ -8,8 +8,6 @@ recorded (``error.json``, the sweep summary) and the other jobs still run.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
-
 import hydra
 from omegaconf import DictConfig
 
@@ -26,13 +24,7 @@ CONF_DIR = str(conf_dir())
 def main(cfg: DictConfig) -> float:
     from ur10fd import jobs
 
-    def closing(result: dict, out_dir: Path) -> str:
-        t = result["test"]
-        return (f"test accuracy {100 * t['accuracy']:.2f} %, macro AUC {100 * t['auroc']:.2f} %, "
-                f"cross-entropy {t['cross_entropy']:.4f} ({result['epochs_run']} epochs, best {result['best_epoch']}, "
-                f"{result['wall_time_s']:.1f} s) -> {out_dir}")
-
-    result = run_job("ur10fd.train", lambda out, ov: jobs.train(cfg, out, ov), closing)
+    result = run_job("ur10fd.train", lambda out, ov: jobs.train(cfg, out, ov), jobs.training.closing_line)
     # The sweep objective (an Optuna sweeper maximises it): validation, never test, accuracy, so a
     # hyper-parameter search selects on validation only.
     return float("nan") if result is None else float(result["val"]["accuracy"])

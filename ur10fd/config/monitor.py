@@ -19,6 +19,19 @@ from ur10fd.online import (
 
 
 @dataclass
+class BagConfig:
+    """Where the joints and the pose are in a ROS 2 bag (``log=BAG_DIR`` or ``log=FILE.mcap``): see
+    :mod:`ur10fd.io.rosbag`."""
+
+    joint_topic: str = "/joint_states"  # sensor_msgs/msg/JointState, rad; joints matched by name
+    joint_prefix: str = ""  # text before each robot joint name (ur_robot_driver's tf_prefix); '': exact, or the one name ending in it
+    pose_topic: str = "/tf"  # geometry_msgs/msg/PoseStamped | TransformStamped | tf2_msgs/msg/TFMessage, m + quaternion
+    parent_frame: str = "base"  # the pose's frame (tf: the transform's parent); '' for any (not on /tf)
+    child_frame: str = "tool0_controller"  # the tf child frame (TransformStamped, TFMessage); '' for any (not on /tf)
+    tolerance_s: float = 0.002  # a pose sample takes the nearest joint state within this time (header stamps), else it is dropped
+
+
+@dataclass
 class RecordingConfig:
     """How to read a robot log (``log=FILE``): see :mod:`ur10fd.io.robot_log`."""
 
@@ -37,6 +50,7 @@ class RecordingConfig:
     time_unit: str = "s"  # s | ms | us | ns: the time column's unit
     gap_factor: float = 5.0  # a time step longer than this many median periods is a gap (flagged, not refused)
     max_line_bytes: int = 65536  # a longer line is refused (a UR log line with 100 columns is ~2 KB)
+    bag: BagConfig = field(default_factory=BagConfig)  # a ROS 2 bag's topics, frames and time tolerance
 
 
 @dataclass
@@ -95,8 +109,11 @@ def validate(cfg: DictConfig | dict) -> None:
     if not items or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= dof for j in items) or (
             0 in items and len(items) > 1):
         _fail("joint", joint, f"a joint 1..{dof}, 0 for no fault, or a list of joints such as [2,5]")
-    if c.log is not None and not Path(c.log).is_file():
-        _fail("log", c.log, "an existing log file (ur_rtde or RTDE client recording)")
+    from ur10fd.io.rosbag import bag_options, is_bag
+
+    if c.log is not None and not (Path(c.log).is_file() or is_bag(c.log)):
+        _fail("log", c.log, "an existing log file (ur_rtde or RTDE client recording) or ROS 2 bag (a directory with "
+                            "metadata.yaml, or a .mcap file)")
     r = c.recording
     if r.delimiter not in ("auto", "comma", "space"):
         _fail("recording.delimiter", r.delimiter, "one of auto, comma, space")
@@ -114,6 +131,7 @@ def validate(cfg: DictConfig | dict) -> None:
         v = list(r[key])
         if len(v) != 6 or not all(_num(x) for x in v):
             _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
+    bag_options(r.bag)
     DecisionParams.from_config(c.decision)
     if c.live_every < 1:
         _fail("live_every", c.live_every, "an integer >= 1")

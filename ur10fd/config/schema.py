@@ -66,6 +66,7 @@ class TrainerConfig:
     checkpoint_every: int = 100  # epochs between writes of checkpoints/last.pt (and at the end)
     figures: bool = True
     tensorboard: bool = True
+    dtype: str = "float32"  # float32 | float64: the model's and the inputs' dtype (float64 for equivalence checks)
 
 
 @dataclass
@@ -164,6 +165,7 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "trainer.patience": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
     "trainer.progress": _one_of("auto", "bar", "log", "none"),
     "trainer.select": _one_of("best", "last"),
+    "trainer.dtype": _one_of("float32", "float64"),
     "trainer.log_every": (lambda v: v >= 1, "an integer >= 1"),
     "trainer.threads": (lambda v: 0 <= v <= 1024, "an integer in 0..1024 (0: torch's default)"),
     "trainer.checkpoint_every": (lambda v: v >= 1, "an integer >= 1"),

@@ -160,8 +160,13 @@ def _cell(s: str, n: int = 40) -> str:
     return repr(s) if len(s) <= n else repr(s[:n]) + "..."
 
 
-def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] = None) -> RobotLog:
+def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] = None,
+             joint_names: Optional[Sequence[str]] = None) -> RobotLog:
     """Read a ``ur_rtde`` (comma) or RTDE client (space) recording.
+
+    A directory or a ``.mcap`` / ``.db3`` file is a ROS 2 bag, read by :func:`ur10fd.io.rosbag.read_bag`
+    (``fmt.bag``: its topics, frames and tolerance), its joints matched by ``joint_names`` (the
+    robot's; None: the UR names).
 
     ``fmt``: a :class:`ur10fd.config.monitor.RecordingConfig` (or a dict / None for the defaults);
     besides its keys, ``time_unit`` (s | ms | us | ns), ``gap_factor`` and ``max_line_bytes`` are read
@@ -175,6 +180,10 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
     time is not refused: it is recorded in :attr:`RobotLog.gaps`.
     """
     path = Path(path)
+    from ur10fd.io.rosbag import is_bag, read_bag  # here: rosbag imports this module
+
+    if path.is_dir() or is_bag(path):
+        return read_bag(path, joint_names, fmt, reach_m, dof=dof)
     if not path.is_file():
         raise ValueError(f"log {str(path)!r} does not exist")
     delim_name = _choice("delimiter", _get(fmt, "delimiter", "auto"), ("auto", *DELIMITERS))

@@ -389,6 +389,19 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
     ``error.json`` with ``status: interrupted``, one line, exit status 128 + the signal's number.
     """
     global _ACTIVE
+    out_dir, overrides, multirun = claim(prog)
+    stop = _ACTIVE = _ACTIVE or JobSignals().install()
+    try:
+        return _run(prog, work, closing, out_dir, overrides, multirun, stop)
+    finally:
+        stop.restore()
+        _ACTIVE = None
+        _release(out_dir)
+
+
+def claim(prog: str) -> tuple[Path, list, bool]:
+    """Claim the current Hydra job's folder (see :func:`run_job`): its output folder, task
+    overrides and whether it is a sweep's job; a refused folder exits with status 2."""
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)
@@ -401,13 +414,25 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
         if multirun:
             log.error("job refused: %s", exc)
         sys.exit(2)
+    return out_dir, overrides, multirun
+
+
+def release(out_dir: Path) -> None:
+    """Let go of a folder :func:`claim` took."""
+    _release(out_dir)
+
+
+@contextlib.contextmanager
+def signals() -> Iterator[JobSignals]:
+    """The :class:`JobSignals` of a batch of jobs run in this process (a batched group): installed
+    once, restored at the end."""
+    global _ACTIVE
     stop = _ACTIVE = _ACTIVE or JobSignals().install()
     try:
-        return _run(prog, work, closing, out_dir, overrides, multirun, stop)
+        yield stop
     finally:
         stop.restore()
         _ACTIVE = None
-        _release(out_dir)
 
 
 def _claim_job_folder(out_dir: Path, prog: str, kind: str, overrides: list, multirun: bool, hc) -> None:
@@ -444,23 +469,35 @@ def _run(prog, work, closing, out_dir: Path, overrides: list, multirun: bool, st
         _interrupted(prog, exc, out_dir, overrides)
         sys.exit(128 + exc.signum)
     except Exception as exc:  # noqa: BLE001 - the job boundary: record it, keep the sweep alive
-        one_line = f"{type(exc).__name__}: {exc}" if not isinstance(exc, ValueError) else str(exc)
-        one_line = one_line.splitlines()[0] if one_line else type(exc).__name__
-        out_dir.mkdir(parents=True, exist_ok=True)
-        write_json(out_dir / "error.json", {"status": "failed", "error": one_line, "overrides": overrides,
-                                            "traceback": traceback.format_exc()})
-        print(f"{prog}: error: {one_line}", file=sys.stderr)
+        failed(prog, exc, out_dir, overrides, multirun)
         if not multirun:
             if not isinstance(exc, ValueError):
                 raise  # not a user error: show the traceback
             sys.exit(2)
-        log.error("job failed: %s", one_line)
         return None
     if stop.signum is not None:
         log.warning("%s arrived after the last epoch: the run's outputs were completed",
                     signal.Signals(stop.signum).name)
     print(f"{prog}: {closing(result, out_dir)}")
     return result
+
+
+def failed(prog: str, exc: BaseException, out_dir: Path, overrides: list, multirun: bool = True) -> str:
+    """``error.json`` (with the traceback) and the one line of a failed job; returns the line."""
+    one_line = f"{type(exc).__name__}: {exc}" if not isinstance(exc, ValueError) else str(exc)
+    one_line = one_line.splitlines()[0] if one_line else type(exc).__name__
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    write_json(out_dir / "error.json", {"status": "failed", "error": one_line, "overrides": overrides, "traceback": tb})
+    print(f"{prog}: error: {one_line}", file=sys.stderr)
+    if multirun:
+        log.error("job failed: %s", one_line)
+    return one_line
+
+
+def interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> None:
+    """``error.json`` and the one line of an interrupted job (:func:`_interrupted`)."""
+    _interrupted(prog, exc, out_dir, overrides)
 
 
 def _interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> None:
@@ -533,7 +570,7 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
     except HydraException as exc:
         raise ValueError(str(exc).splitlines()[0]) from None
     launchers = sorted({f.stem for f in (root / "hydra" / "launcher").glob("*.yaml")}
-                       | {"basic", "joblib", "submitit_local", "submitit_slurm"})
+                       | {"basic", "batched", "joblib", "submitit_local", "submitit_slurm"})
     multirun = any(a in ("-m", "--multirun") for a in args)
     for ov in parsed:
         if ov.is_delete():

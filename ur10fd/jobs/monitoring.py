@@ -23,7 +23,7 @@ def build_source(cfg, sc: Scenario):
     if cfg.log:
         from ur10fd.io.robot_log import read_log
 
-        rec = read_log(cfg.log, cfg.recording, dof=robot.dof)
+        rec = read_log(cfg.log, cfg.recording, dof=robot.dof, joint_names=robot.joint_names)
         truth = _joints(cfg.joint) if cfg.recording.labelled else None
         src = PoseLogSource(rec, robot, truth, cfg.onset_s)
         hz = 1.0 / rec.period_s  # the median period: a gap does not drag the rate down

@@ -17,6 +17,7 @@ import contextlib
 import logging
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -94,8 +95,48 @@ def _hparams(cfg: DictConfig) -> dict:
             "scaler": cfg.scaler.name}
 
 
+@dataclass
+class TrainingJob:
+    """One training job with every stage built (:func:`prepare`), ready for its fit: the plain
+    :class:`~ur10fd.learn.trainer.Trainer` (:func:`train`) or a batched group
+    (:mod:`ur10fd.jobs.batched_training`), then :func:`finish`."""
+
+    cfg: DictConfig
+    out_dir: Path
+    ckpt: Optional[dict]
+    t0: float
+    sc: Scenario
+    parts: tuple
+    U: torch.Tensor
+    Y: torch.Tensor
+    learner: object
+    source: object
+    tb: TensorBoardRun
+    saver: "_Checkpoints"
+    trainer: Trainer
+
+
 def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
     """Run one training job; returns the content of ``metrics.json``."""
+    stop = job_signals()
+    with contextlib.ExitStack() as held:
+        job = prepare(cfg, out_dir, overrides, stop=stop, held=held)
+        try:
+            _fit(job.trainer, job.saver, job.tb)
+            if job.trainer.interrupted:
+                raise Interrupted(stop.signum)
+            return finish(job)
+        except Interrupted as exc:
+            raise interrupted(job, exc)
+
+
+def prepare(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = (), stop=None,
+            held: Optional[contextlib.ExitStack] = None) -> TrainingJob:
+    """Every stage of one job built from its config, its outputs opened (TensorBoard, the
+    checkpoint writer), a resume restored. Data generation runs before the first file is written:
+    a signal there stops the job at once (nothing half-written); from the first file on (with
+    ``stop``, the job's :class:`~ur10fd.jobs.entry.JobSignals`, deferred in ``held``) a signal
+    only sets a flag, read at the next epoch boundary."""
     validate(cfg)
     cfg, ckpt = resolve_resume(cfg, overrides)
     if ckpt is not None:
@@ -111,64 +152,82 @@ def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict
     if cfg.trainer.threads > 0:
         torch.set_num_threads(cfg.trainer.threads)
     torch.manual_seed(cfg.seed)
+    dtype = getattr(torch, cfg.trainer.dtype)
 
     sc = build_scenario(cfg)
     ds, (tr, va, te) = _split_data(cfg, sc)
     feats = sc.features
     names = feats.feature_names(sc.robot.dof)
     scaler = scaler_from_state(ckpt["scaler"]) if ckpt else _fit_scaler(cfg, sc, ds, tr, names)
-    U = scaler(ds.X).to(torch.float32)
+    U = scaler(ds.X).to(dtype)
     learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
+    if dtype != torch.float32:
+        learner.model.to(dtype)  # in place: the optimiser keeps its parameters
     Y = learner.task.targets(ds.mask)
     source = _batch_source(cfg, sc, scaler, U[tr], Y[tr], learner)
-    stop = job_signals()
-    # from here on files are written: a signal only sets a flag, read at the next epoch boundary
-    with stop.deferred() if stop is not None else contextlib.nullcontext():
-        tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
-        saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
+    if stop is not None and held is not None:
+        held.enter_context(stop.deferred())
+    tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
+    saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
 
-        def on_epoch(record: dict) -> None:
-            tb.epoch(record)
-            if record["epoch"] % cfg.trainer.checkpoint_every == 0:
-                saver.save("last")
+    def on_epoch(record: dict) -> None:
+        tb.epoch(record)
+        if record["epoch"] % cfg.trainer.checkpoint_every == 0:
+            saver.save("last")
 
-        progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
-        trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
-                          cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
-                          loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0,
-                          task=learner.task, should_stop=None if stop is None else stop.requested,
-                          select=cfg.trainer.select)
-        saver.trainer = trainer
-        try:
-            if ckpt is not None:
-                _restore(ckpt, cfg, learner, trainer, source)
-            _fit(trainer, saver, tb)
-            if trainer.interrupted:
-                raise Interrupted(stop.signum)
-            learner.model.eval()
-            with torch.no_grad():
-                logits_va, logits_te = learner.model(U[va]), learner.model(U[te])
-            names = learner.task.output_names(sc.robot.dof)
-            m_val, m_test = learner.task.scores(logits_va, Y[va]), learner.task.scores(logits_te, Y[te])
-            result = {
-                "status": "completed", "val": m_val, "test": m_test,
-                "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
-                "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
-                "wall_time_s": time.perf_counter() - t0,
-                "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
-                "class_names": names, "feature_names": list(saver.static["feature_names"]), "config": saver.plain_cfg,
-                "output_dir": str(out_dir), "ur10fd_version": __version__,
-            }
-            _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y[te], m_val, m_test, names, out_dir)
-            result["wall_time_s"] = time.perf_counter() - t0
-            write_json(out_dir / "metrics.json", result)
-        except Interrupted as exc:  # where it stopped, and the resume point it left
-            exc.epoch = trainer.epoch if trainer.epoch > 0 else None
-            if saver.saved_epoch is not None:
-                exc.resume, exc.resume_epoch = saver.dir / "last.pt", saver.saved_epoch
-            tb.close()
-            raise
+    progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
+    trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
+                      cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
+                      loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0,
+                      task=learner.task, should_stop=None if stop is None else stop.requested,
+                      select=cfg.trainer.select)
+    saver.trainer = trainer
+    if ckpt is not None:
+        _restore(ckpt, cfg, learner, trainer, source)
+    return TrainingJob(cfg, out_dir, ckpt, t0, sc, (tr, va, te), U, Y, learner, source, tb, saver, trainer)
+
+
+def interrupted(job: TrainingJob, exc: "Interrupted") -> "Interrupted":
+    """``exc`` with where the job stopped and the resume point it left (TensorBoard closed)."""
+    trainer, saver = job.trainer, job.saver
+    exc.epoch = trainer.epoch if trainer.epoch > 0 else None
+    if saver.saved_epoch is not None:
+        exc.resume, exc.resume_epoch = saver.dir / "last.pt", saver.saved_epoch
+    job.tb.close()
+    return exc
+
+
+def finish(job: TrainingJob) -> dict:
+    """After the fit (best weights restored, ``best.pt`` written): validation and test once,
+    ``metrics.json``, the figures and TensorBoard's summary; returns the metrics."""
+    cfg, learner, trainer, saver, sc = job.cfg, job.learner, job.trainer, job.saver, job.sc
+    U, Y, (tr, va, te) = job.U, job.Y, job.parts
+    learner.model.eval()
+    with torch.no_grad():
+        logits_va, logits_te = learner.model(U[va]), learner.model(U[te])
+    names = learner.task.output_names(sc.robot.dof)
+    m_val, m_test = learner.task.scores(logits_va, Y[va]), learner.task.scores(logits_te, Y[te])
+    result = {
+        "status": "completed", "val": m_val, "test": m_test,
+        "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
+        "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
+        "wall_time_s": time.perf_counter() - job.t0,
+        "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
+        "class_names": names, "feature_names": list(saver.static["feature_names"]), "config": saver.plain_cfg,
+        "output_dir": str(job.out_dir), "ur10fd_version": __version__,
+    }
+    _figures_and_tensorboard(cfg, job.tb, trainer, logits_te, Y[te], m_val, m_test, names, job.out_dir)
+    result["wall_time_s"] = time.perf_counter() - job.t0
+    write_json(job.out_dir / "metrics.json", result)
     return result
+
+
+def closing_line(result: dict, out_dir: Path) -> str:
+    """The one line a finished training job prints."""
+    t = result["test"]
+    return (f"test accuracy {100 * t['accuracy']:.2f} %, macro AUC {100 * t['auroc']:.2f} %, "
+            f"cross-entropy {t['cross_entropy']:.4f} ({result['epochs_run']} epochs, best {result['best_epoch']}, "
+            f"{result['wall_time_s']:.1f} s) -> {out_dir}")
 
 
 def _split_data(cfg: DictConfig, sc) -> tuple:

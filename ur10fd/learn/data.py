@@ -140,7 +140,7 @@ class FixedBatches(BatchSource):
 
     def __init__(self, X: torch.Tensor, y: torch.Tensor, n_classes: int, batch_size: Optional[int] = None,
                  shuffle: bool = True, seed: int = 0):
-        self.X, self.y = X.to(torch.float32), y
+        self.X, self.y = (X if X.dtype == torch.float64 else X.to(torch.float32)), y  # float64: trainer.dtype
         self.n_features, self.n_classes = X.shape[1], n_classes
         self.batch_size = None if batch_size in (None, 0) or batch_size >= len(y) else int(batch_size)
         self.shuffle = shuffle

@@ -99,7 +99,7 @@ class TrainGDX(torch.optim.Optimizer):
             st["perf"] = perf2
             st["accepted"] += 1
         group["lr"] = lr
-        return torch.tensor(st["perf"])
+        return torch.tensor(st["perf"], dtype=torch.float64)  # the loss as computed (float64), not rounded to float32
 
 
 @OPTIMIZERS.register("traingdx")
@@ -163,7 +163,7 @@ class TrainSCG(torch.optim.Optimizer):
         normdX = float(dX.norm())
         if normdX == 0.0:  # at a stationary point: nothing to do
             self._set(X)
-            return torch.tensor(perf)
+            return torch.tensor(perf, dtype=torch.float64)
         if st["success"]:
             sigmak = sigma / normdX
             _, gX_temp = self._eval(closure, X + sigmak * dX)
@@ -199,7 +199,7 @@ class TrainSCG(torch.optim.Optimizer):
             lambdak = lambdak + deltak * (1 - difk) / normdX ** 2
         self._set(X)
         st.update(X=X, perf=perf, gX=gX, dX=dX, lambdak=lambdak, lambdab=lambdab, deltak=deltak)
-        return torch.tensor(perf)
+        return torch.tensor(perf, dtype=torch.float64)
 
 
 @OPTIMIZERS.register("trainscg")

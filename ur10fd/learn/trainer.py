@@ -66,7 +66,8 @@ class Trainer:
                  loss_scale: float = 1.0, scheduler=None, task=None,
                  should_stop: Optional[Callable[[], bool]] = None, select: str = "best"):
         self.model, self.optimizer, self.source = model, optimizer, source
-        self.X_val, self.y_val = X_val.to(torch.float32), y_val
+        dtype = next((p.dtype for p in model.parameters() if p.is_floating_point()), torch.float32)
+        self.X_val, self.y_val = X_val.to(dtype), y_val  # the model's dtype (trainer.dtype; float32 by default)
         self.max_epochs, self.patience = int(max_epochs), int(patience)
         self.on_epoch, self.progress, self.scheduler = on_epoch, progress, scheduler
         self.should_stop = should_stop
@@ -97,7 +98,9 @@ class Trainer:
         self.model.train()
         total, count = 0.0, 0
         closure_opt = getattr(self.optimizer, "needs_closure", False)
+        dtype = self.X_val.dtype
         for X, y in self.source:
+            X = X.to(dtype)  # a no-op unless trainer.dtype is not the source's (float32)
             if closure_opt:
                 def closure(X=X, y=y):
                     self.optimizer.zero_grad(set_to_none=False)
@@ -136,30 +139,43 @@ class Trainer:
             if self.scheduler is not None:
                 self.scheduler.step()
             val_loss, val_acc = self.validate()
-            self.epoch += 1
-            improved = val_loss < self.best_val_loss
-            if improved:
-                self.best_val_loss, self.bad_epochs = val_loss, 0
-            else:
-                self.bad_epochs += 1
-            if improved or self.select == "last":  # the weights kept: the best so far, or the latest
-                self.best_epoch = self.epoch
-                self.best_model_state = copy.deepcopy(self.model.state_dict())
-            self.stopped_early = self.bad_epochs >= self.patience
-            record = {"epoch": self.epoch, "train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc,
-                      "lr": lr if self.scheduler is not None else float(self.optimizer.param_groups[0]["lr"]),
-                      "time_s": time.perf_counter() - t0}
-            self.history.append(record)
-            self.mid_epoch = False
-            if self.progress is not None:
-                self.progress.update(self.epoch, train_loss, val_loss, val_acc)
-            if self.on_epoch is not None:
-                self.on_epoch(record)
-            if not (math.isfinite(train_loss) and math.isfinite(val_loss)):
-                raise ValueError(f"training diverged at epoch {self.epoch} (training loss {train_loss}, validation "
-                                 f"loss {val_loss}): lower optim.lr")
+            self.end_epoch(train_loss, val_loss, val_acc, lr, t0)
         if self.progress is not None:
             self.progress.close()
+
+    def end_epoch(self, train_loss: float, val_loss: float, val_acc: float, lr: float, t0: float) -> dict:
+        """An epoch's bookkeeping once its updates are done (also called by a batched group for each
+        member, :mod:`ur10fd.jobs.batched_training`): early stopping, the weights kept, the history
+        record, progress, ``on_epoch``; raises if the losses are not finite. ``lr``: the learning
+        rate the epoch ran with (recorded when a scheduler drives it)."""
+        self.epoch += 1
+        improved = val_loss < self.best_val_loss
+        if improved:
+            self.best_val_loss, self.bad_epochs = val_loss, 0
+        else:
+            self.bad_epochs += 1
+        if improved or self.select == "last":  # the weights kept: the best so far, or the latest
+            self.best_epoch = self.epoch
+            self.best_model_state = copy.deepcopy(self.model.state_dict())
+        self.stopped_early = self.bad_epochs >= self.patience
+        record = {"epoch": self.epoch, "train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc,
+                  "lr": lr if self.scheduler is not None else float(self.optimizer.param_groups[0]["lr"]),
+                  "time_s": time.perf_counter() - t0}
+        self.history.append(record)
+        self.mid_epoch = False
+        if self.progress is not None:
+            self.progress.update(self.epoch, train_loss, val_loss, val_acc)
+        if self.on_epoch is not None:
+            self.on_epoch(record)
+        if not (math.isfinite(train_loss) and math.isfinite(val_loss)):
+            raise ValueError(f"training diverged at epoch {self.epoch} (training loss {train_loss}, validation "
+                             f"loss {val_loss}): lower optim.lr")
+        return record
+
+    @property
+    def done(self) -> bool:
+        """No epoch is left: the budget is spent or the run stopped early."""
+        return self.epoch >= self.max_epochs or self.stopped_early
 
     def restore_best(self) -> None:
         if self.best_model_state is not None:

@@ -1,0 +1,239 @@
+"""``hydra/launcher=batched``: a sweep's jobs trained as batched groups give every job the outputs
+the basic launcher gives it. In float64 each member ends with the same metrics, weights, optimiser
+state and history as the job run alone (1e-9, a few hundred epochs, Adam and traingdx, members that
+stop early among members that go on); a batched job's ``last.pt`` resumes under the basic launcher
+exactly as the basic job's; a member that fails (at setup or mid-fit) records ``error.json`` while
+the others finish; the plan groups what can share a computation and runs the rest one by one."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from ur10fd.config.compose import compose_config
+from ur10fd.jobs import batched_training as bt
+from ur10fd.jobs import training
+
+REPO = Path(__file__).resolve().parent.parent
+ENV = dict(os.environ, PYTHONPATH=str(REPO))
+QUIET = ["trainer.figures=false", "trainer.progress=none"]
+F64 = ["freq=50", "trainer.dtype=float64", "trainer.max_epochs=300", *QUIET]
+
+
+def cli(args, cwd, timeout=400):
+    return subprocess.run([sys.executable, "-m", "ur10fd.train", *args], cwd=cwd, env=ENV, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def jobs_of(sweep: Path) -> dict:
+    return {p.parent.name: p.parent for p in sweep.glob("*/.hydra")}
+
+
+def numbers(d, prefix=""):
+    """Every number in a metrics dict (nested), by its path."""
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(numbers(v, f"{prefix}{k}."))
+    elif isinstance(d, list):
+        for i, v in enumerate(d):
+            out.update(numbers(v, f"{prefix}{i}."))
+    elif isinstance(d, (int, float)) and not isinstance(d, bool):
+        out[prefix] = float(d)
+    return out
+
+
+def max_diff(a, b) -> float:
+    """Largest absolute difference between two nested structures of tensors / numbers (inf if
+    their keys or shapes differ)."""
+    if isinstance(a, dict):
+        if set(a) != set(b):
+            return math.inf
+        return max([max_diff(a[k], b[k]) for k in a] or [0.0])
+    if isinstance(a, (list, tuple)):
+        if len(a) != len(b):
+            return math.inf
+        return max([max_diff(x, y) for x, y in zip(a, b)] or [0.0])
+    if isinstance(a, torch.Tensor):
+        if a.shape != b.shape:
+            return math.inf
+        return float((a.double() - b.double()).abs().max()) if a.numel() else 0.0
+    if isinstance(a, (int, float)) and not isinstance(a, bool):
+        return abs(float(a) - float(b))
+    return 0.0 if a == b else math.inf
+
+
+@pytest.fixture(scope="module")
+def sweeps(tmp_path_factory):
+    """One float64 sweep (Adam and traingdx x 2 seeds x patience 3 / 10^5) by both launchers."""
+    base = tmp_path_factory.mktemp("sweeps")
+    args = ["-m", "optim=adam,traingdx", "seed=0,1", "trainer.patience=3,100000", *F64]
+    out = {}
+    for launcher in ("basic", "batched"):
+        r = cli([*args, f"hydra/launcher={launcher}", f"hydra.sweep.dir={base / launcher}"], base)
+        assert r.returncode == 0, r.stderr[-3000:]
+        out[launcher] = base / launcher
+    return out
+
+
+def test_float64_members_equal_their_jobs_alone(sweeps):
+    basic, batched = jobs_of(sweeps["basic"]), jobs_of(sweeps["batched"])
+    assert len(basic) == 8 and set(basic) == set(batched)
+    stopped = []
+    for name in basic:
+        mb = json.loads((basic[name] / "metrics.json").read_text())
+        mg = json.loads((batched[name] / "metrics.json").read_text())
+        assert mg["epochs_run"] == mb["epochs_run"] and mg["best_epoch"] == mb["best_epoch"], name
+        stopped.append(mb["stopped_early"])
+        nb, ng = numbers({"val": mb["val"], "test": mb["test"]}), numbers({"val": mg["val"], "test": mg["test"]})
+        assert set(nb) == set(ng) and max(abs(nb[k] - ng[k]) for k in nb) <= 1e-9, name
+        for which in ("best", "last"):
+            cb = torch.load(basic[name] / "checkpoints" / f"{which}.pt", weights_only=False)
+            cg = torch.load(batched[name] / "checkpoints" / f"{which}.pt", weights_only=False)
+            assert cb["epoch"] == cg["epoch"], (name, which)
+            assert max_diff(cb["model"]["state"], cg["model"]["state"]) <= 1e-9, (name, which)
+            assert max_diff(cb["optimizer"]["state"], cg["optimizer"]["state"]) <= 1e-9, (name, which)
+            assert max_diff(cb["optimizer"]["param_groups"][0]["lr"], cg["optimizer"]["param_groups"][0]["lr"]) <= 1e-12
+            hb, hg = cb["trainer"]["history"], cg["trainer"]["history"]
+            assert [h["epoch"] for h in hb] == [h["epoch"] for h in hg]
+            for key in ("train_loss", "val_loss", "val_accuracy", "lr"):
+                assert max(abs(a[key] - b[key]) for a, b in zip(hb, hg)) <= 1e-9, (name, which, key)
+            assert max_diff(cb["rng"]["source"], cg["rng"]["source"]) == 0, (name, which)
+    # the group held members that stopped early beside members that trained to the budget
+    assert any(stopped) and not all(stopped)
+
+
+def test_batched_last_pt_resumes_under_the_basic_launcher(sweeps, tmp_path):
+    name = next(n for n in jobs_of(sweeps["basic"]) if "optim=adam" in n and "patience=100000" in n)
+    finals = {}
+    for launcher in ("basic", "batched"):
+        ckpt = jobs_of(sweeps[launcher])[name] / "checkpoints" / "last.pt"
+        r = cli([f"resume='{ckpt}'", "trainer.max_epochs=340", f"hydra.run.dir={tmp_path / launcher}"], tmp_path)
+        assert r.returncode == 0, r.stderr[-3000:]
+        finals[launcher] = torch.load(tmp_path / launcher / "checkpoints" / "last.pt", weights_only=False)
+    assert finals["basic"]["epoch"] == finals["batched"]["epoch"] == 340
+    assert max_diff(finals["basic"]["model"]["state"], finals["batched"]["model"]["state"]) <= 1e-9
+
+
+def test_a_member_failing_at_setup_records_error_json_the_others_finish(tmp_path):
+    r = cli(["-m", "freq=50,0.5", "seed=0", "trainer.max_epochs=2", *QUIET, "trainer.tensorboard=false",
+             "hydra/launcher=batched", f"hydra.sweep.dir={tmp_path / 's'}"], tmp_path)
+    assert r.returncode == 1, r.stderr[-2000:]  # the sweep summary's exit status: a job failed
+    jobs = jobs_of(tmp_path / "s")
+    bad = next(p for n, p in jobs.items() if "freq=0.5" in n)
+    good = next(p for n, p in jobs.items() if "freq=50" in n)
+    err = json.loads((bad / "error.json").read_text())
+    assert err["status"] == "failed" and "misses a class" in err["error"]
+    assert (good / "metrics.json").is_file() and (good / "checkpoints" / "best.pt").is_file()
+    assert "failed" in (tmp_path / "s" / "summary.md").read_text()
+
+
+def _prepared(tmp_path, n, extra=()):
+    jobs = []
+    for seed in range(n):
+        cfg = compose_config("train", [f"seed={seed}", *F64, "trainer.max_epochs=40", "trainer.tensorboard=false",
+                                       *extra])
+        jobs.append(training.prepare(cfg, tmp_path / f"m{seed}"))
+    return jobs
+
+
+def test_a_member_diverging_mid_fit_fails_alone(tmp_path):
+    alone = _prepared(tmp_path / "alone", 3)
+    for job in alone:
+        training._fit(job.trainer, job.saver, job.tb)
+    group = _prepared(tmp_path / "group", 3)
+    with torch.no_grad():
+        for p in group[1].learner.model.parameters():
+            p.fill_(float("nan"))
+    fitted, failed = [], []
+    complete = bt.fit_group(group, on_fitted=fitted.append, on_failed=lambda k, exc: failed.append((k, str(exc))))
+    assert complete and sorted(fitted) == [0, 2]
+    assert len(failed) == 1 and failed[0][0] == 1 and "diverged" in failed[0][1]
+    for k in (0, 2):
+        assert group[k].trainer.epoch == alone[k].trainer.epoch == 40
+        assert max_diff(group[k].learner.model.state_dict(), alone[k].learner.model.state_dict()) <= 1e-9
+
+
+def test_a_stopped_member_does_not_move(tmp_path):
+    group = _prepared(tmp_path, 2, ["trainer.patience=1"])
+    group[1].trainer.patience = 10 ** 6  # member 0 stops at its first epoch without a better loss
+    states = {}
+    bt.fit_group(group, on_fitted=lambda k: states.setdefault(
+        k, {n: t.clone() for n, t in group[k].learner.model.state_dict().items()}))
+    assert group[0].trainer.stopped_early and group[0].trainer.epoch < 40 and group[1].trainer.epoch == 40
+    # member 0's weights when it stopped (best restored) are what its best.pt holds at the end
+    best0 = torch.load(tmp_path / "m0" / "checkpoints" / "best.pt", weights_only=False)
+    assert max_diff(best0["model"]["state"], states[0]) == 0
+    last0 = torch.load(tmp_path / "m0" / "checkpoints" / "last.pt", weights_only=False)
+    assert last0["epoch"] == group[0].trainer.epoch
+
+
+def test_plan_groups_what_shares_a_computation():
+    def cfg(*ov):
+        return compose_config("train", list(ov))
+
+    configs = [cfg("seed=0"), cfg("seed=1"), cfg("seed=2", "fault_deg=0.1"), cfg("freq=50"),
+               cfg("data.source=on_the_fly"), cfg("optim=sgd"), cfg("seed=3", "optim.lr=0.003")]
+    tasks = bt.plan(configs)
+    groups = sorted(sorted(t) for t in tasks)
+    # same shapes and optimiser kind (seed, fault size, learning rate differ): one group; another
+    # rate, another data source or an optimiser without a batched form: alone
+    assert [0, 1, 2, 6] in groups and [3] in groups and [4] in groups and [5] in groups
+    assert bt.why_not(configs[4]).startswith("data.source=on_the_fly")
+    assert bt.why_not(configs[5]).startswith("optim=sgd")
+    assert sorted(len(t) for t in bt.plan(configs[:3] + configs[6:], max_group=3)) == [1, 3]
+    assert sorted(len(t) for t in bt.plan(configs[:2], n_workers=2)) == [1, 1]
+
+
+def test_launcher_options_are_checked():
+    from hydra_plugins.ur10fd_batched_launcher.batched_launcher import BatchedLauncher
+
+    for bad in ({"n_jobs": 0}, {"max_group": 0}, {"n_jobs": "2"}):
+        with pytest.raises(ValueError, match="hydra.launcher"):
+            BatchedLauncher(**bad)
+
+
+def test_trainscg_members_equal_their_jobs_alone_while_scg_is_not_chaotic(tmp_path):
+    """trainscg magnifies rounding (one ulp of the starting weights reaches 1e-9 after 10-20
+    epochs, unbatched as well), so the float64 check runs 6 epochs."""
+    runs = {}
+    for launcher in ("basic", "batched"):
+        r = cli(["-m", "optim=trainscg", "seed=0,1", *F64, "trainer.max_epochs=6", "trainer.tensorboard=false",
+                 f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path / launcher}"], tmp_path)
+        assert r.returncode == 0, r.stderr[-3000:]
+        runs[launcher] = jobs_of(tmp_path / launcher)
+    assert len(runs["basic"]) == 2
+    for name, folder in runs["basic"].items():
+        cb = torch.load(folder / "checkpoints" / "last.pt", weights_only=False)
+        cg = torch.load(runs["batched"][name] / "checkpoints" / "last.pt", weights_only=False)
+        assert cb["epoch"] == cg["epoch"] == 6
+        assert max_diff(cb["model"]["state"], cg["model"]["state"]) <= 1e-9
+        # the optimiser's state holds large numbers too (lambda, delta): relative to 1e-9
+        for key, a in cb["optimizer"]["state"]["scg"].items():
+            b = cg["optimizer"]["state"]["scg"][key]
+            if isinstance(a, torch.Tensor) or (isinstance(a, float)):
+                scale = max(1.0, float(torch.as_tensor(a, dtype=torch.float64).abs().max()))
+                assert max_diff(a, b) <= 1e-9 * scale, key
+            else:
+                assert a == b, key
+
+
+@pytest.mark.slow
+def test_float32_batched_sweep_agrees_with_basic_on_the_mean_over_seeds(tmp_path):
+    """float32 training is chaotic (an ulp moves a run), so the sweeps agree on the mean."""
+    means = {}
+    for launcher in ("basic", "batched"):
+        r = cli(["-m", "experiment=table_v_seed", "freq=50", "fault_deg=1", "seed=0,1,2,3,4,5,6,7",
+                 "trainer.max_epochs=300", *QUIET, "trainer.tensorboard=false", f"hydra/launcher={launcher}",
+                 f"hydra.sweep.dir={tmp_path / launcher}"], tmp_path, timeout=1200)
+        assert r.returncode == 0, r.stderr[-3000:]
+        accs = [json.loads((p / "metrics.json").read_text())["test"]["accuracy"]
+                for p in jobs_of(tmp_path / launcher).values()]
+        assert len(accs) == 8
+        means[launcher] = 100 * sum(accs) / len(accs)
+    assert abs(means["basic"] - means["batched"]) <= 1.0, means

@@ -1,0 +1,380 @@
+"""Batched training jobs: the jobs of one group (one architecture, optimiser kind and data shape)
+trained as one computation (:mod:`ur10fd.learn.batched`), each job's outputs exactly an
+unbatched job's.
+
+Every member is prepared by :func:`ur10fd.jobs.training.prepare`, as the job alone would be: its
+seed, split, scaler, initialisation, batch source, TensorBoard run, checkpoint writer and
+:class:`~ur10fd.learn.trainer.Trainer` (here only its bookkeeping: early stopping, best weights,
+history, ``on_epoch``). :func:`fit_group` then steps every member together: one
+:class:`~ur10fd.learn.batched.BatchedFeedForward`, one batched optimiser (per-member learning
+rate, momentum, step rejection, schedule), each member's own batches stacked, validation in one
+forward pass. A member that stops (early stop, budget) is masked: its weights, optimiser state and
+batch source do not move, and its ``last.pt`` / ``best.pt`` are written when it stops. Its
+checkpoints hold the unbatched optimiser's state, so either launcher resumes them.
+:func:`ur10fd.jobs.training.finish` writes each member's ``metrics.json`` and figures.
+
+Which jobs can share a computation (:func:`why_not`, :func:`group_key`): a fixed data set
+(``data.source=fixed``), a ``FeedForward`` model without dropout, ``optim`` one of
+:data:`OPTIMISERS`, the ``fault_class`` task, no ``resume``; a group's members share the model's
+widths and activation, the dtype, the optimiser kind and its fixed constants, ``optim.perf`` and
+the batch plan (samples per epoch, batch size, validation size). Anything else runs one by one.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Callable, Optional, Sequence
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from ur10fd.learn.batched import (
+    BatchedAdam,
+    BatchedFeedForward,
+    BatchedTrainGDX,
+    adam_step,
+    compile_adam_step,
+    compile_loss_and_grad,
+)
+from ur10fd.learn.models import FeedForward
+
+log = logging.getLogger("ur10fd.train")
+
+#: The optimisers a batched group can run (``optim.name``).
+OPTIMISERS = ("adam", "traingdx", "trainscg")
+
+
+def why_not(cfg: DictConfig) -> Optional[str]:
+    """Why the training job of ``cfg`` cannot join a batched group (None: it can)."""
+    if cfg.get("resume") is not None:
+        return "it resumes a checkpoint"
+    if cfg.data.source != "fixed":
+        return f"data.source={cfg.data.source} (batched groups train on a fixed data set)"
+    if cfg.optim.name not in OPTIMISERS:
+        return f"optim={cfg.optim.name} (batched: {', '.join(OPTIMISERS)})"
+    if cfg.task.name != "fault_class":
+        return f"task={cfg.task.name} (batched: fault_class)"
+    if cfg.model.get("hidden") is None or float(cfg.model.get("dropout", 0.0) or 0.0) > 0:
+        return f"model={cfg.model.name} is not a FeedForward without dropout"
+    return None
+
+
+def config_key(cfg: DictConfig) -> str:
+    """The config fields that decide a job's group before it is built: the model's shape, the
+    optimiser kind and constants, the data plan, the scenario's size (rate, trajectory, robot,
+    features) and the dtype. Jobs with one key are prepared together; :func:`group_key` then
+    checks the shapes they built."""
+    keep = {
+        "model": {k: v for k, v in OmegaConf.to_container(cfg.model, resolve=True).items() if k not in ("init",)},
+        "optim": {k: v for k, v in OmegaConf.to_container(cfg.optim, resolve=True).items()
+                  if k in ("name", "betas", "eps", "perf", "full_batch")},
+        "data": OmegaConf.to_container(cfg.data, resolve=True),
+        "scenario": [OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+                     for k in ("freq", "trajectory", "robot", "features") if k in cfg],
+        "trainer": [cfg.trainer.dtype, cfg.trainer.threads], "task": cfg.task.name,
+    }
+    return OmegaConf.to_yaml(OmegaConf.create(keep))
+
+
+def group_key(job) -> tuple:
+    """What members of one computation must share, from a prepared job."""
+    m = job.learner.model
+    if not isinstance(m, FeedForward):
+        return ("single", id(job))
+    opt = job.learner.optimizer
+    g = opt.param_groups[0]
+    consts = (g.get("betas"), g.get("eps")) if job.cfg.optim.name == "adam" else ()
+    tr, va = job.parts[0], job.parts[1]
+    return (tuple([m.in_features] + [lin.out_features for lin in m.net if isinstance(lin, torch.nn.Linear)]),
+            m.activation, str(next(m.parameters()).dtype), job.cfg.optim.name, consts,
+            job.trainer.loss_scale, len(tr), getattr(job.source, "batch_size", None), len(va))
+
+
+def _opt_value(job, key: str) -> float:
+    return float(job.learner.optimizer.param_groups[0][key])
+
+
+class _Member:
+    """One member's view: its job, index, whether it still trains."""
+
+    def __init__(self, k: int, job):
+        self.k, self.job, self.trainer = k, job, job.trainer
+        self.state = "training" if not job.trainer.done else "fitted"
+        self.error: Optional[BaseException] = None
+
+
+def _batched_optimiser(kind: str, model: BatchedFeedForward, jobs: Sequence) -> object:
+    if kind == "adam":
+        g = jobs[0].learner.optimizer.param_groups[0]
+        return BatchedAdam(model, lr=[_opt_value(j, "lr") for j in jobs], betas=tuple(g["betas"]), eps=float(g["eps"]),
+                           weight_decay=[_opt_value(j, "weight_decay") for j in jobs])
+    if kind == "traingdx":
+        return BatchedTrainGDX(model, **{key: [_opt_value(j, key) for j in jobs]
+                                         for key in ("lr", "momentum", "lr_inc", "lr_dec", "max_perf_inc")})
+    if kind == "trainscg":
+        from ur10fd.learn.batched_scg import BatchedTrainSCG
+
+        st = [j.learner.optimizer.param_groups[0] for j in jobs]
+        return BatchedTrainSCG(model, sigma=[float(g["sigma"]) for g in st], lambda_=[float(g["lambda_"]) for g in st])
+    raise ValueError(f"optim={kind} cannot run in a batched group (batched: {', '.join(OPTIMISERS)})")
+
+
+def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
+              should_stop: Optional[Callable[[], bool]] = None,
+              on_fitted: Optional[Callable[[int], None]] = None,
+              on_failed: Optional[Callable[[int, BaseException], None]] = None) -> bool:
+    """Train the prepared ``jobs`` (one :func:`group_key`) as one computation.
+
+    Each member's ``last.pt`` and (best weights restored) ``best.pt`` are written when it stops,
+    then ``on_fitted(k)``; a member whose epoch raises (a diverged loss) is masked out and
+    ``on_failed(k, exc)`` is called, the others go on. ``should_stop()`` is asked at every epoch
+    boundary: when true every member still training writes ``last.pt`` there (an exact resume
+    point) and ``False`` is returned (``True``: every member ran to its end)."""
+    jobs = list(jobs)
+    K = len(jobs)
+    members = [_Member(k, j) for k, j in enumerate(jobs)]
+    kind = jobs[0].cfg.optim.name
+    scale = jobs[0].trainer.loss_scale
+    model = BatchedFeedForward.from_members([j.learner.model for j in jobs], fast_tanh=fast_tanh)
+    opt = _batched_optimiser(kind, model, jobs)
+    for m in members:  # a member restored from a checkpoint would start there (not used by the launcher)
+        if m.trainer.epoch > 0:
+            raise ValueError("fit_group starts every member at epoch 0")
+    if kind == "adam":
+        step = compile_adam_step(model, opt, scale) if compile else (
+            lambda X, y, active=None: adam_step(model, opt, X, y, active, scale))
+    else:
+        loss_grad = compile_loss_and_grad(model, scale) if compile else (lambda X, y: model.loss_and_grad(X, y, scale))
+    X_val = torch.stack([j.trainer.X_val for j in jobs]).to(model.dtype)
+    y_val = torch.stack([j.trainer.y_val for j in jobs])
+    task = jobs[0].trainer.task
+    t0 = time.perf_counter()
+    stacked: dict = {}  # full batch: the members' (unchanging) tensors stacked once
+
+    def fitted(m: _Member) -> None:
+        m.state = "fitted"
+        _sync(model, opt, m, with_optimiser=True)
+        m.job.saver.save("last")
+        m.trainer.restore_best()
+        m.job.saver.save("best")
+        if on_fitted is not None:
+            on_fitted(m.k)
+
+    for m in members:
+        if m.state == "fitted":
+            fitted(m)
+    while True:
+        active = [m for m in members if m.state == "training"]
+        if not active:
+            return True
+        if should_stop is not None and should_stop():
+            for m in active:
+                if m.trainer.epoch > 0:
+                    _sync(model, opt, m, with_optimiser=True)
+                    m.job.saver.save("last")
+            return False
+        mask = torch.tensor([m.state == "training" for m in members])
+        mask_arg = None if len(active) == K else mask
+        lrs = {m.k: _opt_value(m.job, "lr") for m in active}
+        for m in active:
+            m.trainer.mid_epoch = True
+        totals, count = [0.0] * K, 0
+        its = [iter(m.job.source) if m.state == "training" else None for m in members]
+        while True:
+            got = [next(it, None) if it is not None else None for it in its]
+            first = next((b for b in got if b is not None), None)
+            if first is None:
+                break
+            if any(b is None for b, m in zip(got, members) if m.state == "training"):
+                raise RuntimeError("the members' batch sources ran out at different batches")
+            X, y = _stack(got, first, stacked)
+            B = int(y.shape[1])
+            if kind == "adam":
+                losses = step(X, y, mask_arg)
+            else:
+                losses = opt.step(lambda X=X, y=y: loss_grad(X, y), mask_arg)
+            vals = losses.tolist()
+            for m in active:
+                totals[m.k] += vals[m.k] / scale * B
+            count += B
+        for m in active:
+            sch = m.job.learner.scheduler
+            if sch is not None:
+                sch.step()
+                opt.lr[m.k] = _opt_value(m.job, "lr")
+            elif kind == "traingdx":
+                m.job.learner.optimizer.param_groups[0]["lr"] = float(opt.lr[m.k])
+        logits = model(X_val)  # (K, n_val, C)
+        for m in active:
+            k = m.k
+            val_loss = float(m.trainer.loss_fn(logits[k], y_val[k])) / scale
+            val_acc = task.headline(logits[k], y_val[k])
+            _sync(model, opt, m, with_optimiser=(m.trainer.epoch + 1) % m.job.cfg.trainer.checkpoint_every == 0)
+            try:
+                m.trainer.end_epoch(totals[k] / max(count, 1), val_loss, val_acc, lrs[k], t0)
+            except Exception as exc:  # noqa: BLE001 - this member fails, the group goes on
+                m.state, m.error = "failed", exc
+                m.job.tb.close()
+                if on_failed is not None:
+                    on_failed(k, exc)
+                continue
+            if m.trainer.done:
+                m.trainer.progress is not None and m.trainer.progress.close()
+                fitted(m)
+
+
+def _stack(got: list, first: tuple, cache: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """The members' batches as (K, B, F) and (K, B); a stopped member's slot is zeros (masked)."""
+    key = tuple(id(b[0]) if b is not None else None for b in got)
+    if cache.get("key") == key:
+        return cache["X"], cache["y"]
+    Xs = [b[0] if b is not None else torch.zeros_like(first[0]) for b in got]
+    ys = [b[1] if b is not None else torch.zeros_like(first[1]) for b in got]
+    X, y = torch.stack(Xs), torch.stack(ys)
+    if all(b is not None for b in got):  # a full-batch source yields the same tensors every epoch
+        cache.update(key=key, X=X, y=y, refs=got)
+    return X, y
+
+
+@torch.no_grad()
+def _sync(model: BatchedFeedForward, opt, m: _Member, with_optimiser: bool) -> None:
+    """Member k's weights (and optimiser state) into its own model (optimiser): what its
+    trainer's bookkeeping and checkpoint writer read."""
+    torch.nn.utils.vector_to_parameters(model.flat[m.k].clone(), m.job.learner.model.parameters())
+    if with_optimiser:
+        m.job.learner.optimizer.load_state_dict(opt.member_state_dict(m.k))
+
+
+# ---- the launcher's side: a sweep's jobs as groups (hydra_plugins.ur10fd_batched_launcher) --------
+PROG = "ur10fd.train"
+
+
+def prepare_member(task_cfg: DictConfig):
+    """A Hydra task function (run by Hydra's ``run_job`` in the job's folder, ``.hydra/`` written):
+    claim the folder and prepare the job; a job that cannot start records ``error.json`` and
+    returns None (the sweep goes on)."""
+    from ur10fd.jobs import entry, training
+
+    out_dir, overrides, _ = entry.claim(PROG)
+    try:
+        return training.prepare(task_cfg, out_dir, overrides)
+    except Exception as exc:  # noqa: BLE001 - the job boundary, as run_job's
+        entry.failed(PROG, exc, out_dir, overrides)
+        entry.release(out_dir)
+        return None
+
+
+def plan(configs: Sequence[DictConfig], n_workers: int = 1, max_group: int = 64) -> list[list[int]]:
+    """The sweep's jobs (their composed configs) as tasks: lists of job indices, a batched group
+    (jobs of one :func:`config_key`, at most ``max_group``) or a single job (``why_not``). Groups
+    are split until there are ``n_workers`` tasks where that is possible; the largest tasks
+    come first (the workers take them in order)."""
+    groups: dict[str, list[int]] = {}
+    singles: list[list[int]] = []
+    for i, cfg in enumerate(configs):
+        if why_not(cfg) is not None:
+            singles.append([i])
+        else:
+            groups.setdefault(config_key(cfg), []).append(i)
+    tasks: list[list[int]] = []
+    for idx in groups.values():
+        for s in range(0, len(idx), max_group):
+            tasks.append(idx[s:s + max_group])
+    while len(tasks) + len(singles) < n_workers:
+        big = max(tasks, key=len, default=None)
+        if big is None or len(big) < 2:
+            break
+        tasks.remove(big)
+        tasks += [big[:len(big) // 2], big[len(big) // 2:]]
+
+    def cost(t: list[int]) -> float:
+        c = configs[t[0]]
+        return float(c.trainer.max_epochs) * float(c.freq) * (len(t) ** 0.5 if len(t) > 1 else 1.0)
+
+    return sorted(tasks + singles, key=cost, reverse=True)
+
+
+def run_task(indices: Sequence[int], configs: Sequence[DictConfig], hydra_context, task_function,
+             options: dict) -> list:
+    """Run one task of :func:`plan` in this process: a single job as Hydra's basic launcher runs it,
+    a group through :func:`prepare_member`, :func:`fit_group` and
+    :func:`ur10fd.jobs.training.finish`. Returns the jobs' ``JobReturn``s in ``indices``' order
+    (the sweep objective, validation accuracy, or nan for a job that failed)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import JobStatus, configure_log, run_job
+
+    run = lambda cfg, fn: run_job(hydra_context=hydra_context, task_function=fn, config=cfg,  # noqa: E731
+                                  job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+    if len(indices) == 1 and why_not(configs[indices[0]]) is not None:
+        return [run(configs[indices[0]], task_function)]
+    from ur10fd.jobs import entry, training
+
+    rets = []
+    with entry.signals() as stop:
+        stop.start()
+        for i in indices:
+            rets.append(run(configs[i], prepare_member))
+        jobs = {n: r.return_value for n, r in enumerate(rets) if r.status == JobStatus.COMPLETED}
+        for n, r in enumerate(rets):
+            if n not in jobs or jobs[n] is None:
+                r.return_value, r.status = float("nan"), JobStatus.COMPLETED
+                jobs.pop(n, None)
+        finished: set[int] = set()
+
+        def job_logging(n: Optional[int]) -> None:  # a member's own log file; None: the sweep's
+            cfg = configs[indices[0 if n is None else n]]
+            HydraConfig.instance().set_config(cfg)
+            configure_log(cfg.hydra.hydra_logging if n is None else cfg.hydra.job_logging, cfg.hydra.verbose)
+
+        def done(n: int, job) -> None:
+            job_logging(n)
+            out, ov = job.out_dir, list(configs[indices[n]].hydra.overrides.task)
+            try:
+                result = training.finish(job)
+                print(f"{PROG}: {training.closing_line(result, out)}")
+                rets[n].return_value = float(result["val"]["accuracy"])
+            except Exception as exc:  # noqa: BLE001
+                entry.failed(PROG, exc, out, ov)
+                rets[n].return_value = float("nan")
+            finished.add(n)
+            entry.release(out)
+            job_logging(None)
+
+        def fail(n: int, job, exc: BaseException) -> None:
+            job_logging(n)
+            entry.failed(PROG, exc, job.out_dir, list(configs[indices[n]].hydra.overrides.task))
+            rets[n].return_value = float("nan")
+            finished.add(n)
+            entry.release(job.out_dir)
+            job_logging(None)
+
+        subgroups: dict[tuple, list[int]] = {}
+        for n, job in jobs.items():
+            subgroups.setdefault(group_key(job), []).append(n)
+        complete = True
+        with stop.deferred():
+            for members in subgroups.values():
+                if not complete:
+                    break
+                group = [jobs[n] for n in members]
+                log.info("batched group of %d jobs: %s", len(group), ", ".join(
+                    " ".join(configs[indices[n]].hydra.overrides.task) or "(defaults)" for n in members))
+                try:
+                    complete = fit_group(group, compile=options.get("compile", False),
+                                         fast_tanh=options.get("fast_tanh", False), should_stop=stop.requested,
+                                         on_fitted=lambda k, m=members: done(m[k], jobs[m[k]]),
+                                         on_failed=lambda k, exc, m=members: fail(m[k], jobs[m[k]], exc))
+                except Exception as exc:  # noqa: BLE001 - the group's computation failed: every member still open
+                    for n in members:
+                        if n not in finished:
+                            fail(n, jobs[n], exc)
+        if not complete:  # a signal: every open member records where it stopped and its resume point
+            stop.closing = True
+            for n, job in jobs.items():
+                if n not in finished:
+                    exc = training.interrupted(job, entry.Interrupted(stop.signum))
+                    entry.interrupted(PROG, exc, job.out_dir, list(configs[indices[n]].hydra.overrides.task))
+                    entry.release(job.out_dir)
+            raise SystemExit(128 + stop.signum)
+    return rets
