@@ -53,8 +53,8 @@ def test_real_config_composes():
     (["-m", "freq=50,-200"], "freq=-200.0 is not allowed"),
     (["fault_deg=120"], "fault_deg=120.0 is not allowed: must be an offset in deg, |fault_deg| <= 90"),
     (["disturbance.amplitude_deg=-0.3"], "disturbance.amplitude_deg=-0.3 is not allowed"),
-    (["model=resnet"], "model=resnet is not allowed: must be one of bpnn, mlp"),
-    (["model.name=resnet"], "model.name='resnet' is not allowed: must be one of bpnn, mlp"),
+    (["model=resnet"], "model=resnet is not allowed: must be one of bpnn, gru, mlp, tcn, window_mlp"),
+    (["model.name=resnet"], "model.name='resnet' is not allowed: must be one of bpnn, gru, mlp, tcn, window_mlp"),
     (["optim.momentum=0.5"], "unknown key 'optim.momentum'; allowed under optim:"),  # adam has no momentum
     (["optim=sgd", "optim.momentum=1.5"], "optim.momentum must be in [0, 1), got 1.5"),
     (["trajectory.duration_s=-1"], "trajectory.duration_s must be > 0, got -1.0"),

@@ -19,6 +19,16 @@ assume the measurement model of ``measurement=noisy``: ``p_meas = p_true + N(0, 
   chosen, and "no fault" if its offset is under ``threshold_deg``. Optional Gauss-Newton
   refinement with the true FK (``gauss_newton_iters``).
 
+Several faulty joints at once: ``bayes`` with ``max_faulty`` = K > 1 weighs every subset of at
+most K faulty joints (each at ``+-fault_deg``, all sign combinations mixed) and returns each
+joint's marginal probability ``joint_prob`` and the most probable subset (:meth:`Bayes.results`);
+``ls`` with ``joints="all"`` fits every joint's offset together (Gauss-Newton on the full pose
+residual) and calls a joint faulty where its offset reaches ``threshold_deg``
+(:meth:`LeastSquares.fit_all`). Both then return a mapping from ``diagnose`` (the defaults,
+``max_faulty=1`` and ``joints="one"``, return the posteriors as before, bit for bit), and every
+baseline's ``results`` names its answers as the tasks' ``decode`` does: ``posteriors``,
+``joint_prob``, ``offset_deg``.
+
 Windows (``window`` = w > 1): the posterior at sample k combines the causal window of samples
 ``max(0, k - w + 1) .. k``, the class, the sign (bayes) and the offset (ls) held constant over it.
 Given ``t_s``, a window never reaches back over a row where time goes backwards (``t_s[k] <
@@ -39,7 +49,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from itertools import product
+from typing import Optional, Sequence
 
 import numpy as np
 import torch
@@ -48,6 +59,7 @@ from ur10fd import _checks
 from ur10fd.learn.features import rotvec_deg
 from ur10fd.learn.windows import causal_window_sum, record_starts
 from ur10fd.registry import Registry
+from ur10fd.sim.faults import subset_masks
 from ur10fd.sim.jacobian import MM_PER_DEG_PER_M_PER_RAD, pose_jacobian, split_frames
 from ur10fd.sim.robot import Robot
 from ur10fd.sim.rotations import matrix_to_rotvec
@@ -87,6 +99,17 @@ def _number(name: str, value) -> float:
 
 
 _int = _checks.integer  # the one integer check (ur10fd._checks)
+
+
+def _probabilities(name: str, value, most: int) -> tuple[float, ...]:
+    """1..``most`` finite probabilities >= 0 summing to 1 (to 1e-6), one line naming ``name``."""
+    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not 1 <= len(value) <= most
+            or any(isinstance(v, bool) for v in value)):
+        raise ValueError(f"{name} must be a list of 1 to {most} probabilities [p0, p1, ...], got {value!r}")
+    p = tuple(_number(name, v) for v in value)
+    if min(p) < 0 or abs(sum(p) - 1.0) > 1e-6:
+        raise ValueError(f"{name} must hold probabilities >= 0 summing to 1, got {list(value)!r}")
+    return p
 
 
 def _g(x: float) -> str:
@@ -190,12 +213,22 @@ class Bayes(Baseline):
     docstring) are summed over the window, then the two signs are mixed with equal weights
     (``logsumexp - log 2``), the class log-prior added (uniform over the dof + 1 classes, or
     ``no_fault_prior`` for class 0 and the rest shared equally by the joints) and normalised;
-    all in log space. ``position_mm`` / ``orientation_deg``: the noise sigmas (0: noise-free)."""
+    all in log space. ``position_mm`` / ``orientation_deg``: the noise sigmas (0: noise-free).
+
+    ``max_faulty`` = K > 1: the hypotheses are every subset of at most K joints
+    (:attr:`subset_masks`, :func:`ur10fd.sim.faults.subset_masks`), each faulty joint at ``+-fault_deg``
+    with every sign combination (2^k for k joints, mixed with equal weights), 1 + sum_k C(dof, k) 2^k
+    FK poses per sample (233 for 6 joints and K = 3); the prior is uniform over the subsets,
+    ``no_fault_prior`` for the empty one and the rest shared equally, or ``n_faulty_prior`` =
+    [P(0), ..., P(K)] shared equally among the subsets of each size. :meth:`results` gives the
+    subset posteriors, each joint's marginal ``joint_prob`` and the MAP subset; K = 1 is the
+    single-fault classifier above, the same numbers bit for bit."""
 
     name = "bayes"
 
     def __init__(self, robot: Robot, fault_deg: float = 0.5, position_mm: float = 0.0, orientation_deg: float = 0.0,
-                 window: int = 1, no_fault_prior: Optional[float] = None):
+                 window: int = 1, no_fault_prior: Optional[float] = None, max_faulty: int = 1,
+                 n_faulty_prior: Optional[Sequence[float]] = None):
         super().__init__(robot, position_mm, orientation_deg, window)
         self.fault_deg = _checks.positive("fault_deg", _number("fault_deg", fault_deg))
         if no_fault_prior is not None:
@@ -205,19 +238,41 @@ class Bayes(Baseline):
             no_fault_prior = p
         self.no_fault_prior = no_fault_prior
         dof = robot.dof
+        self.max_faulty = _int("max_faulty", max_faulty, 1, dof)
+        if n_faulty_prior is not None:
+            if no_fault_prior is not None:
+                raise ValueError("no_fault_prior and n_faulty_prior are not allowed together: give one prior")
+            n_faulty_prior = _probabilities("n_faulty_prior", n_faulty_prior, self.max_faulty + 1)
+            if len(n_faulty_prior) != self.max_faulty + 1:
+                raise ValueError(f"n_faulty_prior must have max_faulty + 1 = {self.max_faulty + 1} entries "
+                                 f"(P(0), ..., P({self.max_faulty}) faulty joints), got {list(n_faulty_prior)!r}")
+        self.n_faulty_prior = n_faulty_prior
+        # hypotheses: per subset (by size, then joints in order) every sign combination, + before -
         s = math.radians(self.fault_deg)
-        off = torch.zeros(2 * dof + 1, dof, dtype=_F64)  # 0, then joint j at +s (2j + 1) and -s (2j + 2)
-        for j in range(dof):
-            off[2 * j + 1, j], off[2 * j + 2, j] = s, -s
-        self.offsets_rad = off
-        if no_fault_prior is None:
-            prior = torch.full((dof + 1,), 1.0 / (dof + 1), dtype=_F64)
+        self.subset_masks = subset_masks(dof, self.max_faulty)  # (S, dof)
+        sizes = self.subset_masks.sum(1)
+        self._groups = [(k, int((sizes == k).sum())) for k in range(self.max_faulty + 1)]  # (k, subsets of k)
+        rows = []
+        for m in self.subset_masks:
+            joints = torch.nonzero(m).flatten().tolist()
+            for signs in product((s, -s), repeat=len(joints)):
+                off = torch.zeros(dof, dtype=_F64)
+                off[joints] = torch.tensor(signs, dtype=_F64)
+                rows.append(off)
+        self.offsets_rad = torch.stack(rows)  # (H, dof); max_faulty = 1: 0, then joint j at +s and -s
+        S = self.subset_masks.shape[0]
+        if n_faulty_prior is not None:
+            prior = torch.tensor([n_faulty_prior[int(k)] / math.comb(dof, int(k)) for k in sizes], dtype=_F64)
+        elif no_fault_prior is None:
+            prior = torch.full((S,), 1.0 / S, dtype=_F64)
         else:
             prior = torch.cat((torch.tensor([no_fault_prior], dtype=_F64),
-                               torch.full((dof,), (1.0 - no_fault_prior) / dof, dtype=_F64)))
+                               torch.full((S - 1,), (1.0 - no_fault_prior) / (S - 1), dtype=_F64)))
         self.log_prior = torch.log(prior)
         extra = (f", window={self.window}" if self.window != 1 else "") + \
-                (f", no_fault_prior={_g(no_fault_prior)}" if no_fault_prior is not None else "")
+                (f", no_fault_prior={_g(no_fault_prior)}" if no_fault_prior is not None else "") + \
+                (f", max_faulty={self.max_faulty}" if self.max_faulty != 1 else "") + \
+                (f", n_faulty_prior=[{', '.join(_g(p) for p in n_faulty_prior)}]" if n_faulty_prior is not None else "")
         self.source = (f"bayes(fault_deg={_g(self.fault_deg)}, position_mm={_g(self.position_mm)}, "
                        f"orientation_deg={_g(self.orientation_deg)}{extra})")
 
@@ -227,8 +282,9 @@ class Bayes(Baseline):
         n, H = q.shape[0], self.offsets_rad.shape[0]
         out = torch.empty(n, H, dtype=_F64)
         wp, wr = 0.5 / self.sigma_mm ** 2, 0.5 / self.sigma_deg ** 2
-        for a in range(0, n, _CHUNK):
-            qc, Tm = q[a:a + _CHUNK], pose[a:a + _CHUNK]
+        chunk = _CHUNK if self.max_faulty == 1 else max(1, _CHUNK * (2 * q.shape[1] + 1) // H)  # the same working set
+        for a in range(0, n, chunk):
+            qc, Tm = q[a:a + chunk], pose[a:a + chunk]
             m = qc.shape[0]
             Tc = self.robot.fk((qc[:, None, :] + self.offsets_rad).reshape(m * H, -1)).view(m, H, 4, 4)
             ep = (Tm[:, None, :3, 3] - Tc[..., :3, 3]) * 1000.0  # mm
@@ -240,17 +296,47 @@ class Bayes(Baseline):
             out[a:a + m] = -(wp * (ep * ep).sum(-1) + wr * ang * ang)
         return out
 
-    def log_posteriors(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
-        """(N, dof + 1) log posteriors (see :meth:`diagnose`)."""
+    def subset_log_posteriors(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """(N, S) log posteriors of the faulty-joint subsets :attr:`subset_masks` (S, dof): per
+        (subset, sign combination) the window's log-likelihoods, the 2^k sign combinations of a
+        subset of k joints mixed with equal weights (``logsumexp - k log 2``), the log-prior
+        added, normalised. For ``max_faulty=1`` the subsets are the classes (:meth:`log_posteriors`)."""
         q, T, starts = self._inputs(q_cmd_rad, pose, t_s)
         ll = causal_window_sum(self.hypothesis_loglik(q, T), self.window, starts)
-        n, dof = q.shape[0], self.robot.dof
-        signs = ll[:, 1:].reshape(n, dof, 2)
-        cls = torch.cat((ll[:, :1], torch.logsumexp(signs, dim=-1) - math.log(2.0)), dim=1)
-        return torch.log_softmax(cls + self.log_prior, dim=1)
+        n, parts, h = q.shape[0], [], 0
+        for k, m in self._groups:
+            width = 2 ** k
+            block = ll[:, h:h + m * width]
+            parts.append(block if k == 0 else torch.logsumexp(block.reshape(n, m, width), dim=-1) - k * math.log(2.0))
+            h += m * width
+        return torch.log_softmax(torch.cat(parts, dim=1) + self.log_prior, dim=1)
 
-    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
-        return torch.exp(self.log_posteriors(q_cmd_rad, pose, t_s))
+    def log_posteriors(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """(N, dof + 1) log posteriors of the single-fault classes (see :meth:`diagnose`); with
+        ``max_faulty`` > 1 there are no such classes: use :meth:`subset_log_posteriors`."""
+        if self.max_faulty != 1:
+            raise ValueError(f"bayes with max_faulty={self.max_faulty} has no single-fault classes: use "
+                             "subset_log_posteriors or results (joint_prob, map_subset)")
+        return self.subset_log_posteriors(q_cmd_rad, pose, t_s)
+
+    def results(self, q_cmd_rad, pose, t_s=None) -> dict:
+        """Named results: ``subset_posteriors`` (N, S) over :attr:`subset_masks`, ``joint_prob``
+        (N, dof) each joint's marginal probability of being faulty (the sum over the subsets that
+        hold it), ``map_subset`` (N, dof) bool the most probable subset; with ``max_faulty=1``
+        also ``posteriors`` (N, dof + 1), the classes (the same numbers as the subsets)."""
+        P = torch.exp(self.subset_log_posteriors(q_cmd_rad, pose, t_s))
+        out = {"subset_posteriors": P, "joint_prob": P @ self.subset_masks.to(_F64),
+               "map_subset": self.subset_masks[P.argmax(1)] if P.shape[0] else self.subset_masks[:0]}
+        if self.max_faulty == 1:
+            out["posteriors"] = P
+        return out
+
+    def diagnose(self, q_cmd_rad, pose, t_s=None):
+        """``max_faulty=1``: the posteriors (N, dof + 1) of the classes. ``max_faulty`` > 1: the
+        mapping :meth:`results` (``joint_prob``, ``map_subset``, ``subset_posteriors``)."""
+        if self.max_faulty == 1:
+            return torch.exp(self.log_posteriors(q_cmd_rad, pose, t_s))
+        return self.results(q_cmd_rad, pose, t_s)
 
 
 # --------------------------------------------------------------------------------------------
@@ -270,6 +356,22 @@ class LsFit:
     chosen: torch.Tensor
     decision: torch.Tensor
     posterior: torch.Tensor
+
+
+@dataclass
+class LsJointFit:
+    """What :meth:`LeastSquares.fit_all` found, per sample (window), every joint's offset fitted
+    at once: ``offset_deg`` (N, dof); ``std_deg`` (N, dof) each estimate's standard deviation
+    (the square root of the diagonal of ``(sum J^T W J + I / offset_prior_deg^2)^-1``, under the
+    stated noise); ``cost`` (N,) the weighted residual cost there; ``faulty`` (N, dof) bool
+    ``|offset| >= threshold_deg``; ``joint_prob`` (N, dof) ``sigmoid(0.5 (offset^2 -
+    threshold^2) / std^2)``, >= 0.5 exactly where ``faulty``."""
+
+    offset_deg: torch.Tensor
+    std_deg: torch.Tensor
+    cost: torch.Tensor
+    faulty: torch.Tensor
+    joint_prob: torch.Tensor
 
 
 @BASELINES.register("ls")
@@ -294,21 +396,34 @@ class LeastSquares(Baseline):
     ``gauss_newton_iters`` = n > 0: each ``delta_j`` refined n times with the true FK (``r`` and
     ``J_j`` recomputed at ``q_cmd + delta_j e_j`` on every sample of the window, ``delta_j +=
     sum J_j^T W r / sum J_j^T W J_j``), then ``c_j`` evaluated exactly there.
+
+    ``joints="all"``: several faulty joints at once (:meth:`fit_all`): every joint's offset
+    fitted together, ``delta = argmin sum_window |W^1/2 r(q_i + delta)|^2 + |delta|^2 /
+    offset_prior_deg^2`` (a zero-mean Gaussian prior of ``offset_prior_deg`` per joint, which keeps
+    the fit defined where the window does not pin every joint down: one pose of a 7-joint arm, a
+    singular configuration); linear at ``q_cmd`` (``(A + P) delta = b``, ``A = sum J^T W J``, ``b =
+    sum J^T W r``), then ``gauss_newton_iters`` steps ``delta += (A + P)^-1 (b - P delta)`` with
+    ``A``, ``b`` recomputed at ``q_i + delta`` (true FK and Jacobian) on every sample of the
+    window. A joint is called faulty where ``|delta_j| >= threshold_deg``. :meth:`diagnose` then
+    returns the mapping :meth:`results` (``joint_prob``, ``offset_deg``, ``faulty``).
     """
 
     name = "ls"
 
     def __init__(self, robot: Robot, fault_deg: float = 0.5, threshold_deg: Optional[float] = None,
                  position_mm: float = 0.0, orientation_deg: float = 0.0, window: int = 1,
-                 gauss_newton_iters: int = 0):
+                 gauss_newton_iters: int = 0, joints: str = "one", offset_prior_deg: float = 10.0):
         super().__init__(robot, position_mm, orientation_deg, window)
         self.fault_deg = _checks.positive("fault_deg", _number("fault_deg", fault_deg))
         self.threshold_deg = (self.fault_deg / 2 if threshold_deg is None else
                               _checks.positive("threshold_deg", _number("threshold_deg", threshold_deg)))
         self.gauss_newton_iters = _int("gauss_newton_iters", gauss_newton_iters, 0, MAX_GN_ITERS)
+        self.joints = _checks.one_of("joints", joints, ("one", "all"))
+        self.offset_prior_deg = _checks.positive("offset_prior_deg", _number("offset_prior_deg", offset_prior_deg))
         self.weights = torch.tensor([1 / self.sigma_mm ** 2] * 3 + [1 / self.sigma_deg ** 2] * 3, dtype=_F64)
         extra = (f", window={self.window}" if self.window != 1 else "") + \
-                (f", gauss_newton_iters={self.gauss_newton_iters}" if self.gauss_newton_iters else "")
+                (f", gauss_newton_iters={self.gauss_newton_iters}" if self.gauss_newton_iters else "") + \
+                (f", joints=all, offset_prior_deg={_g(self.offset_prior_deg)}" if self.joints == "all" else "")
         self.source = (f"ls(threshold_deg={_g(self.threshold_deg)}, position_mm={_g(self.position_mm)}, "
                        f"orientation_deg={_g(self.orientation_deg)}{extra})")
 
@@ -418,9 +533,80 @@ class LeastSquares(Baseline):
         chosen = j + 1
         return LsFit(delta, cost, aWa, chosen, torch.where(none, torch.zeros_like(chosen), chosen), post)
 
+    # ---- every joint at once (joints=all) --------------------------------------------------
+    def _normal_terms(self, q: torch.Tensor, T: torch.Tensor):
+        """Per sample at q (M, dof): (J^T W J (M, dof, dof), J^T W r (M, dof), r^T W r (M,))."""
+        w = self.weights
+        J, Tn = pose_jacobian(self.robot, q, with_pose=True)
+        r = self.residual(Tn, T)
+        WJ = J * w[:, None]
+        return torch.einsum("nid,nie->nde", WJ, J), torch.einsum("nid,ni->nd", WJ, r), (r * r * w).sum(1)
+
+    def _joint_sums(self, q: torch.Tensor, T: torch.Tensor, starts: torch.Tensor, delta_deg=None):
+        """Window sums (A (N, dof, dof), b (N, dof), c (N,)) of :meth:`_normal_terms`, for each
+        window end k at ``q_i + delta_deg[k]`` for the samples i of k's window (None: at q_i)."""
+        n, dof = q.shape
+        if delta_deg is None:
+            parts = [self._normal_terms(q[a:a + _CHUNK], T[a:a + _CHUNK]) for a in range(0, n, _CHUNK)]
+            if not parts:
+                return torch.zeros(0, dof, dof, dtype=_F64), torch.zeros(0, dof, dtype=_F64), torch.zeros(0, dtype=_F64)
+            return tuple(causal_window_sum(torch.cat(x), self.window, starts) for x in zip(*parts))
+        A, b, c = torch.zeros(n, dof, dof, dtype=_F64), torch.zeros(n, dof, dtype=_F64), torch.zeros(n, dtype=_F64)
+        rad, idx = torch.deg2rad(delta_deg), torch.arange(n)
+        for d in range(min(self.window, n)):
+            k = idx[d:]
+            k = k[(k - d) >= starts[k]]  # window ends whose window holds sample k - d
+            for a in range(0, len(k), _CHUNK):
+                kk = k[a:a + _CHUNK]
+                dA, db, dc = self._normal_terms(q[kk - d] + rad[kk], T[kk - d])
+                A[kk] += dA
+                b[kk] += db
+                c[kk] += dc
+        return A, b, c
+
+    def fit_all(self, q_cmd_rad, pose, t_s=None) -> LsJointFit:
+        """Every joint's offset at once, per sample (window): see the class (``joints="all"``)."""
+        q, T, starts = self._inputs(q_cmd_rad, pose, t_s)
+        n, dof = q.shape
+        P = torch.eye(dof, dtype=_F64) / self.offset_prior_deg ** 2
+        A, b, c = self._joint_sums(q, T, starts)
+        delta = torch.linalg.solve(A + P, b[..., None])[..., 0]
+        cost = c - 2 * (b * delta).sum(-1) + torch.einsum("nd,nde,ne->n", delta, A, delta)  # the linear model's
+        if self.gauss_newton_iters:
+            for _ in range(self.gauss_newton_iters):
+                A, b, _ = self._joint_sums(q, T, starts, delta)
+                delta = delta + torch.linalg.solve(A + P, (b - delta @ P)[..., None])[..., 0]
+            A, _, cost = self._joint_sums(q, T, starts, delta)
+        var = torch.diagonal(torch.linalg.inv(A + P), dim1=-2, dim2=-1) if n else torch.zeros(0, dof, dtype=_F64)
+        thr = self.threshold_deg
+        d_abs = delta.abs()
+        logit = 0.5 * (d_abs - thr) * (d_abs + thr) / var
+        return LsJointFit(delta, var.sqrt(), cost.clamp(min=0.0), d_abs >= thr, torch.sigmoid(logit))
+
+    # ---- answers -----------------------------------------------------------------------------
     def estimate_offsets_deg(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
-        """(N, dof) float64: joint j's offset (deg) if it alone were faulty, per sample (window)."""
+        """(N, dof) float64 per sample (window): ``joints="one"``: joint j's offset (deg) if it
+        alone were faulty; ``joints="all"``: every joint's offset fitted together."""
+        if self.joints == "all":
+            return self.fit_all(q_cmd_rad, pose, t_s).offset_deg
         return self.fit(q_cmd_rad, pose, t_s).offset_deg
 
-    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+    def results(self, q_cmd_rad, pose, t_s=None) -> dict:
+        """Named results. ``joints="one"``: ``posteriors`` (N, dof + 1), ``joint_prob`` (N, dof)
+        (the classes' posteriors: one faulty joint at most), ``offset_deg`` (N, dof) the chosen
+        joint's offset, 0 on the others. ``joints="all"``: ``joint_prob``, ``offset_deg`` every
+        joint's, ``faulty`` (N, dof) bool (:class:`LsJointFit`)."""
+        if self.joints == "all":
+            f = self.fit_all(q_cmd_rad, pose, t_s)
+            return {"joint_prob": f.joint_prob, "offset_deg": f.offset_deg, "faulty": f.faulty}
+        f = self.fit(q_cmd_rad, pose, t_s)
+        rows, j = torch.arange(len(f.chosen)), f.chosen - 1
+        off = torch.zeros_like(f.offset_deg)
+        off[rows, j] = f.offset_deg[rows, j]
+        return {"posteriors": f.posterior, "joint_prob": f.posterior[:, 1:], "offset_deg": off}
+
+    def diagnose(self, q_cmd_rad, pose, t_s=None):
+        """``joints="one"``: the posteriors (N, dof + 1); ``joints="all"``: the mapping :meth:`results`."""
+        if self.joints == "all":
+            return self.results(q_cmd_rad, pose, t_s)
         return self.fit(q_cmd_rad, pose, t_s).posterior

@@ -2,9 +2,15 @@
 
 Every average is stated explicitly: torchmetrics' defaults differ between classes (accuracy is
 ``micro``, precision ``macro`` ...). AUROC is exact (``thresholds=None``).
+
+Several faulty joints at once (:func:`multilabel_metrics`: exact match, Hamming loss, per-joint
+precision / recall / F1) and offset estimates (:func:`offset_metrics`: MAE and RMSE in degrees)
+are scored by hand, every zero-division case stated.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from torchmetrics.classification import (
@@ -69,3 +75,102 @@ def roc_curves(logits: torch.Tensor, y: torch.Tensor) -> tuple[list, list]:
         raise ValueError("the logits are not finite; refusing to draw ROC curves over them")
     fpr, tpr, _ = MulticlassROC(num_classes=post.shape[-1], thresholds=None)(post, y)
     return list(fpr), list(tpr)
+
+
+# --------------------------------------------------------------------------------------------
+# Several faulty joints at once (multi-label) and fault sizes (regression)
+# --------------------------------------------------------------------------------------------
+def logit_threshold(threshold: float) -> float:
+    """The logit of a probability threshold in (0, 1): ``p >= threshold`` is ``logit >= this``."""
+    return math.log(threshold / (1.0 - threshold))
+
+
+def _ratio(num: torch.Tensor, den: torch.Tensor, empty: torch.Tensor) -> torch.Tensor:
+    """num / den, where den == 0: 1 if ``empty`` (nothing to find, nothing found) else 0."""
+    safe = torch.where(den > 0, den, torch.ones_like(den))
+    return torch.where(den > 0, num / safe, empty.to(num.dtype))
+
+
+def multilabel_decision_metrics(pred: torch.Tensor, truth: torch.Tensor) -> dict:
+    """Scores of faulty-joint decisions ``pred`` against ``truth``, both (N, dof) bool.
+
+    ``exact_match``: the fraction of samples whose whole subset is right; ``hamming_loss``: the
+    fraction of wrong (sample, joint) decisions; per joint ``precision = TP / (TP + FP)``,
+    ``recall = TP / (TP + FN)``, ``F1 = 2 TP / (2 TP + FP + FN)``, each 1 for a joint with neither
+    a true nor a predicted fault (nothing to find, nothing found) and 0 where only its
+    denominator's other terms are 0; ``macro_f1`` their mean, ``micro_f1`` from the pooled counts;
+    ``exact_match_by_n_faulty``: exact match among the samples with 0, 1, 2 ... truly faulty
+    joints (keys are the counts as text, only counts that occur), with ``n_by_n_faulty``.
+    """
+    pred, truth = pred.bool(), truth.bool()
+    if pred.shape != truth.shape or pred.ndim != 2:
+        raise ValueError(f"decisions and truth must both be (N, dof), got {tuple(pred.shape)} and {tuple(truth.shape)}")
+    n = pred.shape[0]
+    tp = (pred & truth).sum(0).to(torch.float64)
+    fp = (pred & ~truth).sum(0).to(torch.float64)
+    fn = (~pred & truth).sum(0).to(torch.float64)
+    none = (tp + fp + fn) == 0
+    precision, recall = _ratio(tp, tp + fp, none), _ratio(tp, tp + fn, none)
+    f1 = _ratio(2 * tp, 2 * tp + fp + fn, none)
+    TP, FP, FN = float(tp.sum()), float(fp.sum()), float(fn.sum())
+    exact = (pred == truth).all(1)
+    count = truth.sum(1)
+    by_n = {str(int(k)): float(exact[count == k].double().mean()) for k in torch.unique(count)}
+    return {
+        "n_samples": int(n),
+        "exact_match": float(exact.double().mean()) if n else float("nan"),
+        "hamming_loss": float((pred != truth).double().mean()) if n else float("nan"),
+        "per_joint_precision": precision.tolist(),
+        "per_joint_recall": recall.tolist(),
+        "per_joint_f1": f1.tolist(),
+        "macro_f1": float(f1.mean()),
+        "micro_f1": 2 * TP / (2 * TP + FP + FN) if (TP + FP + FN) > 0 else 1.0,
+        "exact_match_by_n_faulty": by_n,
+        "n_by_n_faulty": {str(int(k)): int((count == k).sum()) for k in torch.unique(count)},
+    }
+
+
+def multilabel_metrics(logits: torch.Tensor, truth: torch.Tensor, threshold: float = 0.5) -> dict:
+    """All scores of one multi-label evaluation set: logits (N, dof) (one sigmoid per joint),
+    truth (N, dof) bool or 0/1; a joint is called faulty where its probability is >= ``threshold``.
+    :func:`multilabel_decision_metrics` plus ``bce`` (mean binary cross-entropy per element,
+    nats). Non-finite logits are a one-line ``ValueError``."""
+    logits = logits.detach().to(torch.float64)
+    bad = int((~torch.isfinite(logits).all(dim=-1)).sum()) if logits.numel() else 0
+    if bad:
+        raise ValueError(f"the logits are not finite on {bad} of {logits.shape[0]} samples; refusing to score them")
+    truth = truth.detach()
+    out = multilabel_decision_metrics(logits >= logit_threshold(threshold), truth > 0.5)
+    out["bce"] = float(torch.nn.functional.binary_cross_entropy_with_logits(logits, truth.to(torch.float64))) \
+        if logits.numel() else float("nan")
+    return out
+
+
+def offset_metrics(pred_deg: torch.Tensor, true_deg: torch.Tensor) -> dict:
+    """Scores of offset estimates (N, dof) deg against the true offsets (N, dof) deg: ``mae_deg``
+    and ``rmse_deg`` over every (sample, joint), ``max_abs_error_deg``, per joint
+    ``per_joint_mae_deg`` / ``per_joint_rmse_deg``, and the MAE over the truly faulty
+    (``mae_faulty_deg``, true offset != 0) and healthy (``mae_healthy_deg``) entries (NaN where
+    there are none). Non-finite estimates are a one-line ``ValueError``."""
+    pred, true = pred_deg.detach().to(torch.float64), true_deg.detach().to(torch.float64)
+    if pred.shape != true.shape or pred.ndim != 2:
+        raise ValueError(f"offset estimates and truth must both be (N, dof), got {tuple(pred.shape)} and {tuple(true.shape)}")
+    bad = int((~torch.isfinite(pred).all(dim=-1)).sum()) if pred.numel() else 0
+    if bad:
+        raise ValueError(f"the offset estimates are not finite on {bad} of {pred.shape[0]} samples; refusing to score them")
+    err = (pred - true).abs()
+    faulty = true != 0
+
+    def mean(x):
+        return float(x.mean()) if x.numel() else float("nan")
+
+    return {
+        "n_samples": int(pred.shape[0]),
+        "mae_deg": mean(err),
+        "rmse_deg": math.sqrt(mean(err * err)) if err.numel() else float("nan"),
+        "max_abs_error_deg": float(err.max()) if err.numel() else float("nan"),
+        "per_joint_mae_deg": err.mean(0).tolist(),
+        "per_joint_rmse_deg": (err * err).mean(0).sqrt().tolist(),
+        "mae_faulty_deg": mean(err[faulty]),
+        "mae_healthy_deg": mean(err[~faulty]),
+    }

@@ -332,3 +332,8 @@ def _load_exported(path: Path, sha256: Optional[str], where: str) -> tuple[FeedF
     scaler = MinMaxScaler(xmin, xmax, eps, True, feature_order or ())
     meta = {"feature_order": feature_order, "class_order": class_order, "source": str(path)}
     return model, scaler, meta
+
+
+# The causal sequence models (gru, tcn, window_mlp) register themselves in MODELS (an import for
+# its effect, after every name above exists: ur10fd.learn.sequence imports them).
+import ur10fd.learn.sequence  # noqa: E402,F401

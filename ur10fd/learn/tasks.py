@@ -3,16 +3,35 @@
 A task kind is a registered :class:`Task`: the number of model outputs for a robot, the targets
 of a batch of faulty-joint masks (N, dof), the training loss, the per-epoch validation headline
 and the full scores of an evaluation set. ``fault_class`` is the study's task: one of 1 + dof
-classes (0 = no fault, j = joint j), softmax posteriors, cross-entropy. Several faulty joints at
-once (multi-label) and fault-size estimation are further kinds.
+classes (0 = no fault, j = joint j), softmax posteriors, cross-entropy. ``fault_multilabel``: any
+subset of the joints faulty, a sigmoid per joint, binary cross-entropy. ``fault_size``: each
+joint's offset in degrees (true minus commanded angle: a joint that lags reads negative),
+smooth L1 / MSE / L1. ``fault_heads``: one model answering all three, its outputs the three
+heads side by side (:meth:`FaultHeads.split_outputs`), its loss their weighted sum.
+
+Targets: :meth:`Task.targets` takes the faulty-joint masks (N, dof) alone; :meth:`Task.targets_from`
+takes a batch that carries more (anything with ``mask`` and, for the sizes, ``offset_deg``
+(N, dof): a :class:`ur10fd.sim.plant.PlantSamples`), by default ``targets(batch.mask)``; the tasks
+that need the offsets (``fault_size``, ``fault_heads``) refuse ``targets(mask)`` in one line.
+
+Each task's :meth:`Task.decode` turns model outputs into named results under fixed names:
+``posteriors`` (N, dof + 1), ``joint_prob`` (N, dof), ``offset_deg`` (N, dof), whichever the task
+answers (what ``Diagnoser.diagnose`` returns for a model trained on it).
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
-from ur10fd.learn.metrics import classification_metrics
+from ur10fd import _checks
+from ur10fd.learn.metrics import (
+    classification_metrics,
+    logit_threshold,
+    multilabel_metrics,
+    offset_metrics,
+)
 from ur10fd.registry import Registry
 from ur10fd.sim.faults import label_from_mask
 
@@ -45,6 +64,17 @@ class Task:
         """Every score of one evaluation set (metrics.json)."""
         raise NotImplementedError
 
+    def targets_from(self, batch) -> torch.Tensor:
+        """The targets of a batch that carries more than the masks: anything with ``mask``
+        (N, dof) bool and, for a task that needs them, ``offset_deg`` (N, dof) degrees (a
+        :class:`ur10fd.sim.plant.PlantSamples`). Default: :meth:`targets` of its mask."""
+        return self.targets(batch.mask)
+
+    def decode(self, outputs: torch.Tensor) -> dict:
+        """Model outputs (N, n_outputs) -> named results: ``posteriors`` (N, dof + 1),
+        ``joint_prob`` (N, dof), ``offset_deg`` (N, dof), those the task answers."""
+        raise NotImplementedError
+
 
 @TASKS.register("fault_class")
 class FaultClass(Task):
@@ -74,6 +104,244 @@ class FaultClass(Task):
 
     def scores(self, outputs: torch.Tensor, targets: torch.Tensor) -> dict:
         return classification_metrics(outputs, targets)
+
+    def decode(self, outputs: torch.Tensor) -> dict:
+        return {"posteriors": torch.softmax(outputs, dim=-1)}
+
+
+def joint_names(dof: int) -> list[str]:
+    """``joint1`` .. ``joint<dof>``."""
+    return [f"joint{j}" for j in range(1, dof + 1)]
+
+
+def _probability(name: str, value) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number in (0, 1), got {value!r}")
+    v = _checks.finite(name, value)
+    if not 0.0 < v < 1.0:
+        raise ValueError(f"{name} must be in (0, 1), got {value!r}")
+    return v
+
+
+def _weight(name: str, value) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number >= 0, got {value!r}")
+    return _checks.non_negative(name, value)
+
+
+def _offsets_of(task: str, batch) -> torch.Tensor:
+    """``batch.offset_deg`` (N, dof) as float32, or a one-line refusal."""
+    off = getattr(batch, "offset_deg", None)
+    mask = getattr(batch, "mask", None)
+    if off is None:
+        raise ValueError(f"task {task} needs each joint's offset: give targets_from a batch with offset_deg (N, dof) "
+                         "(a PlantSamples), not only the faulty-joint masks")
+    off = torch.as_tensor(off)
+    if off.ndim != 2 or (mask is not None and tuple(off.shape) != tuple(mask.shape)):
+        raise ValueError(f"offset_deg must be (N, dof) like the mask {tuple(mask.shape) if mask is not None else ''}, "
+                         f"got {tuple(off.shape)}")
+    return off.to(torch.float32)
+
+
+class _Binary:
+    """The multi-label head's pieces (shared by fault_multilabel and fault_heads)."""
+
+    def __init__(self, threshold: float):
+        self.threshold = _probability("threshold", threshold)
+        self._logit = logit_threshold(self.threshold)
+
+    def loss(self, outputs, targets):
+        return F.binary_cross_entropy_with_logits(outputs, targets.to(outputs.dtype))
+
+    def exact_match(self, outputs, targets) -> float:
+        return float(((outputs >= self._logit) == (targets > 0.5)).all(-1).double().mean())
+
+
+@TASKS.register("fault_multilabel")
+class FaultMultilabel(Task):
+    """Which joints are faulty, any subset: dof outputs, a sigmoid each (``joint_prob``), binary
+    cross-entropy with logits against the masks as 0/1 (mean over samples and joints). A joint
+    is called faulty where its probability is >= ``threshold``. Scores
+    (:func:`ur10fd.learn.metrics.multilabel_metrics`): exact match (the headline), Hamming loss,
+    per-joint precision / recall / F1, exact match by the number of faulty joints."""
+
+    name = "fault_multilabel"
+
+    def __init__(self, threshold: float = 0.5):
+        self._bin = _Binary(threshold)
+        self.threshold = self._bin.threshold
+
+    def n_outputs(self, dof: int) -> int:
+        return dof
+
+    def output_names(self, dof: int) -> list[str]:
+        return joint_names(dof)
+
+    def targets(self, mask: torch.Tensor) -> torch.Tensor:
+        return mask.to(torch.float32)
+
+    def loss(self, outputs: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        return self._bin.loss(outputs, targets)
+
+    def headline(self, outputs: torch.Tensor, targets: torch.Tensor) -> float:
+        return self._bin.exact_match(outputs, targets)
+
+    def scores(self, outputs: torch.Tensor, targets: torch.Tensor) -> dict:
+        return multilabel_metrics(outputs, targets, self.threshold)
+
+    def decode(self, outputs: torch.Tensor) -> dict:
+        return {"joint_prob": torch.sigmoid(outputs)}
+
+
+#: The size losses: smooth_l1 (Huber, quadratic under beta_deg), mse, l1; all on degrees.
+SIZE_LOSSES = ("smooth_l1", "mse", "l1")
+
+
+class _Size:
+    def __init__(self, loss: str, beta_deg: float):
+        self.kind = _checks.one_of("loss", loss, SIZE_LOSSES)
+        if isinstance(beta_deg, bool):
+            raise ValueError(f"beta_deg must be a number > 0, got {beta_deg!r}")
+        self.beta_deg = _checks.positive("beta_deg", beta_deg)
+
+    def loss(self, outputs, targets):
+        t = targets.to(outputs.dtype)
+        if self.kind == "smooth_l1":
+            return F.smooth_l1_loss(outputs, t, beta=self.beta_deg)
+        return F.mse_loss(outputs, t) if self.kind == "mse" else F.l1_loss(outputs, t)
+
+
+@TASKS.register("fault_size")
+class FaultSize(Task):
+    """How far each joint is off: dof outputs, the offset per joint in degrees (``offset_deg``:
+    true minus commanded angle, so a joint that lags reads negative; 0 on a healthy joint).
+    ``loss``: ``smooth_l1`` (quadratic under ``beta_deg``, linear above), ``mse`` or ``l1``, the
+    mean over samples and joints. Targets need the offsets: :meth:`targets_from` a batch with
+    ``offset_deg``. Scores (:func:`ur10fd.learn.metrics.offset_metrics`): MAE and RMSE overall
+    and per joint, over faulty and healthy joints; the headline is the MAE in degrees (lower is
+    better)."""
+
+    name = "fault_size"
+
+    def __init__(self, loss: str = "smooth_l1", beta_deg: float = 0.05):
+        self._size = _Size(loss, beta_deg)
+        self.loss_kind, self.beta_deg = self._size.kind, self._size.beta_deg
+
+    def n_outputs(self, dof: int) -> int:
+        return dof
+
+    def output_names(self, dof: int) -> list[str]:
+        return joint_names(dof)
+
+    def targets(self, mask: torch.Tensor) -> torch.Tensor:
+        raise ValueError("task fault_size needs each joint's offset, not only the faulty-joint masks: use "
+                         "targets_from(batch) with a batch that has offset_deg (a PlantSamples)")
+
+    def targets_from(self, batch) -> torch.Tensor:
+        return _offsets_of(self.name, batch)
+
+    def loss(self, outputs: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        return self._size.loss(outputs, targets)
+
+    def headline(self, outputs: torch.Tensor, targets: torch.Tensor) -> float:
+        return float((outputs.detach().to(torch.float64) - targets.to(torch.float64)).abs().mean())
+
+    def scores(self, outputs: torch.Tensor, targets: torch.Tensor) -> dict:
+        return offset_metrics(outputs, targets)
+
+    def decode(self, outputs: torch.Tensor) -> dict:
+        return {"offset_deg": outputs}
+
+
+@TASKS.register("fault_heads")
+class FaultHeads(Task):
+    """All three questions from one model: outputs ``[class logits (dof + 1) | joint logits (dof)
+    | offsets deg (dof)]`` (3 dof + 1, :meth:`split_outputs`), targets ``[class (-1 where several
+    joints are faulty) | mask 0/1 (dof) | offset deg (dof)]`` (2 dof + 1, float32,
+    :meth:`split_targets`). Loss: ``class_weight`` x cross-entropy over the samples with at most
+    one faulty joint (none: 0) + ``multilabel_weight`` x binary cross-entropy + ``size_weight`` x
+    the size loss (as ``fault_size``). Scores: each head's under ``class`` (single-fault samples
+    only), ``multilabel`` and ``size``, and their headline figures at the top (``accuracy``,
+    ``exact_match``, ``mae_deg``); the headline is the multi-label exact match."""
+
+    name = "fault_heads"
+
+    def __init__(self, threshold: float = 0.5, loss: str = "smooth_l1", beta_deg: float = 0.05,
+                 class_weight: float = 1.0, multilabel_weight: float = 1.0, size_weight: float = 1.0):
+        self._bin, self._size = _Binary(threshold), _Size(loss, beta_deg)
+        self.threshold = self._bin.threshold
+        self.weights = tuple(_weight(n, v) for n, v in (("class_weight", class_weight),
+                                                        ("multilabel_weight", multilabel_weight),
+                                                        ("size_weight", size_weight)))
+        if not any(self.weights):
+            raise ValueError("class_weight, multilabel_weight and size_weight must not all be 0: the loss would be 0")
+
+    def n_outputs(self, dof: int) -> int:
+        return 3 * dof + 1
+
+    def output_names(self, dof: int) -> list[str]:
+        from ur10fd.learn.data import class_names
+
+        return class_names(dof) + [f"{n}_faulty" for n in joint_names(dof)] + [f"{n}_offset_deg" for n in joint_names(dof)]
+
+    @staticmethod
+    def _dof(width: int, per_joint: int, extra: int, what: str) -> int:
+        dof, rest = divmod(width - extra, per_joint)
+        if rest or dof < 1:
+            raise ValueError(f"fault_heads {what} must have {per_joint} dof + {extra} columns, got {width}")
+        return dof
+
+    def split_outputs(self, outputs: torch.Tensor) -> dict:
+        """(N, 3 dof + 1) -> ``class`` (N, dof + 1) logits, ``multilabel`` (N, dof) logits, ``size`` (N, dof) deg."""
+        d = self._dof(outputs.shape[-1], 3, 1, "outputs")
+        return {"class": outputs[..., :d + 1], "multilabel": outputs[..., d + 1:2 * d + 1], "size": outputs[..., 2 * d + 1:]}
+
+    def split_targets(self, targets: torch.Tensor) -> dict:
+        """(N, 2 dof + 1) -> ``class`` (N,) int64 (-1: several faulty), ``mask`` (N, dof) 0/1, ``offset_deg`` (N, dof)."""
+        d = self._dof(targets.shape[-1], 2, 1, "targets")
+        return {"class": targets[..., 0].round().to(torch.int64), "mask": targets[..., 1:d + 1],
+                "offset_deg": targets[..., d + 1:]}
+
+    def targets(self, mask: torch.Tensor) -> torch.Tensor:
+        raise ValueError("task fault_heads needs each joint's offset, not only the faulty-joint masks: use "
+                         "targets_from(batch) with a batch that has offset_deg (a PlantSamples)")
+
+    def targets_from(self, batch) -> torch.Tensor:
+        off, mask = _offsets_of(self.name, batch), batch.mask.bool()
+        count = mask.sum(-1)
+        label = torch.where(count == 0, 0, mask.to(torch.int64).argmax(-1) + 1)
+        label = torch.where(count > 1, -1, label)
+        return torch.cat((label[:, None].to(torch.float32), mask.to(torch.float32), off), dim=1)
+
+    def loss(self, outputs: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        o, t = self.split_outputs(outputs), self.split_targets(targets)
+        wc, wm, ws = self.weights
+        single = t["class"] >= 0
+        total = outputs.new_zeros(())
+        if wc and bool(single.any()):
+            total = total + wc * F.cross_entropy(o["class"][single], t["class"][single])
+        if wm:
+            total = total + wm * self._bin.loss(o["multilabel"], t["mask"])
+        if ws:
+            total = total + ws * self._size.loss(o["size"], t["offset_deg"])
+        return total
+
+    def headline(self, outputs: torch.Tensor, targets: torch.Tensor) -> float:
+        return self._bin.exact_match(self.split_outputs(outputs)["multilabel"], self.split_targets(targets)["mask"])
+
+    def scores(self, outputs: torch.Tensor, targets: torch.Tensor) -> dict:
+        o, t = self.split_outputs(outputs.detach()), self.split_targets(targets)
+        single = t["class"] >= 0
+        cls = classification_metrics(o["class"][single], t["class"][single]) if bool(single.any()) else {"n_samples": 0}
+        ml = multilabel_metrics(o["multilabel"], t["mask"], self.threshold)
+        size = offset_metrics(o["size"], t["offset_deg"])
+        return {"accuracy": cls.get("accuracy", float("nan")), "exact_match": ml["exact_match"],
+                "mae_deg": size["mae_deg"], "class": cls, "multilabel": ml, "size": size}
+
+    def decode(self, outputs: torch.Tensor) -> dict:
+        o = self.split_outputs(outputs)
+        return {"posteriors": torch.softmax(o["class"], dim=-1), "joint_prob": torch.sigmoid(o["multilabel"]),
+                "offset_deg": o["size"]}
 
 
 def get_task(name: str) -> Task:

@@ -4,7 +4,9 @@ A fault kind is a registered :class:`Fault` whose ``delta_deg(t_s, generator)`` 
 error in degrees added to every faulty joint at times ``t_s``. ``offset`` is the study's fault: a
 constant offset plus an optional ``A sin(2 pi f t)`` disturbance, from ``onset_s`` on (it draws
 nothing). ``range`` draws its size, sign and disturbance from ranges, per sample or per motion,
-from the generator the plant passes in; ``drift`` is a slow ramp.
+from the generator the plant passes in; ``drift`` is a slow ramp. ``multi`` is several faulty
+joints at once, each with its own size (a *multi-joint* kind: it draws which joints are faulty
+and one error per joint, :meth:`Fault.joint_delta_deg`).
 
 A *motion* is one call of the plant (:meth:`ur10fd.sim.plant.Plant.run`, ``along`` or ``draw``,
 hence one ``delta_deg`` call): ``range`` with ``per: motion`` draws once per call, the same fault
@@ -40,9 +42,18 @@ def _span(lo_hi, unit: str) -> str:
 class Fault:
     """Base of a fault kind: ``delta_deg(t_s, generator)`` is the angle error (degrees, t_s's
     shape, float64) added to every faulty joint; it is zero before ``onset_s``. A kind that draws
-    random numbers draws them from ``generator`` (None: torch's global generator)."""
+    random numbers draws them from ``generator`` (None: torch's global generator).
+
+    A *multi-joint* kind (``multi_joint = True``, e.g. ``multi``) gives each faulty joint its own
+    error instead: ``joint_delta_deg(t_s, mask, generator)`` (..., dof), and it draws which joints
+    are faulty itself (``draw_masks``) where the plant draws samples (:meth:`Plant.draw`)."""
 
     onset_s: float = 0.0
+    #: True for a kind with one error per joint (``joint_delta_deg``, ``draw_masks``).
+    multi_joint = False
+
+    def check_dof(self, dof: int) -> None:
+        """Refuse (one line) an arm this fault cannot act on; the plant calls it. Default: any arm."""
 
     def delta_deg(self, t_s: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
         raise NotImplementedError
@@ -254,6 +265,113 @@ class Drift(Fault):
         return torch.where(t >= self.onset_s, delta, torch.zeros_like(delta))
 
 
+def _probabilities(name: str, value, most: int) -> tuple[float, ...]:
+    """A list of 1..``most`` finite numbers >= 0 summing to 1 (to 1e-6), one line naming ``name``."""
+    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not 1 <= len(value) <= most
+            or any(isinstance(v, bool) for v in value)):
+        raise ValueError(f"{name} must be a list of 1 to {most} probabilities [p0, p1, ...], got {value!r}")
+    p = tuple(_checks.finite(name, v) for v in value)
+    if min(p) < 0:
+        raise ValueError(f"{name} must hold probabilities >= 0, got {list(value)!r}")
+    if abs(sum(p) - 1.0) > 1e-6:
+        raise ValueError(f"{name} must sum to 1, got {list(value)!r} (sum {sum(p):.9g})")
+    return p
+
+
+#: The most faulty joints ``multi`` may draw at once (the length of ``n_faulty_probs`` minus one).
+MAX_FAULTY_JOINTS = 64
+
+
+@FAULT_KINDS.register("multi")
+@dataclass(frozen=True)
+class Multi(Fault):
+    """Several faulty joints at once, each with its own size: ``n_faulty_probs = [p0, p1, ...,
+    pK]`` is the distribution of the number of faulty joints (0..K, K <= the arm's dof), the
+    joints themselves uniform among the subsets of that size; each faulty joint's error is
+    ``sign * size`` with ``size_deg``, ``distribution`` and ``sign`` as :class:`Range`'s, drawn
+    per sample (``per: sample``: every sample and joint its own) or per motion (``per: motion``:
+    one size per joint per plant call, shared by every row of it), from ``onset_s`` on.
+
+    Draw order: the masks (:meth:`draw_masks`, only where the plant draws samples: a uniform
+    number per sample for the count, then a uniform number per joint for the subset), then the
+    sizes (:meth:`joint_delta_deg`: one :class:`Range` draw, size then sign, over (N, dof) or
+    (dof,), every joint drawn whether faulty or not). :meth:`Plant.along` and :meth:`Plant.run`
+    take the masks given (several True entries each, e.g. :func:`subset_masks`), so a caller
+    with one fault per motion draws ``draw_masks(1, dof, g)`` per motion.
+    """
+
+    n_faulty_probs: Sequence[float] = (0.25, 0.25, 0.25, 0.25)
+    size_deg: Sequence[float] = (0.1, 1.0)
+    distribution: str = "log_uniform"  # log_uniform | uniform
+    sign: str = "both"  # both | positive | negative
+    per: str = "sample"  # sample | motion (one size per joint per plant call)
+    onset_s: float = 0.0
+
+    multi_joint = True
+
+    def __post_init__(self):
+        object.__setattr__(self, "n_faulty_probs",
+                           _probabilities("n_faulty_probs", self.n_faulty_probs, MAX_FAULTY_JOINTS + 1))
+        _checks.one_of("per", self.per, ("sample", "motion"))
+        sizes = Range(size_deg=self.size_deg, distribution=self.distribution, sign=self.sign)  # its checks
+        object.__setattr__(self, "size_deg", sizes.size_deg)
+        object.__setattr__(self, "onset_s", _checks.non_negative("onset_s", self.onset_s))
+
+    @property
+    def kind(self) -> str:
+        return "multi"
+
+    @property
+    def max_joints(self) -> int:
+        """The most joints faulty at once (K)."""
+        return len(self.n_faulty_probs) - 1
+
+    @property
+    def is_null(self) -> bool:
+        return self.n_faulty_probs[0] >= 1.0 - 1e-12 or self.size_deg[1] == 0.0
+
+    def describe(self) -> str:
+        sign = {"both": "+-", "positive": "+", "negative": "-"}[self.sign]
+        size = _span(self.size_deg, "deg") + ("" if self.size_deg[0] == self.size_deg[1] else f" {self.distribution}")
+        counts = "/".join(f"{p:g}" for p in self.n_faulty_probs)
+        return (f"0..{self.max_joints} faulty joints (p {counts}), each {sign}{size} per {self.per}"
+                f"{_onset(self.onset_s)}")
+
+    def check_dof(self, dof: int) -> None:
+        if self.max_joints > dof:
+            raise ValueError(f"fault.n_faulty_probs gives up to {self.max_joints} faulty joints but the arm has {dof} "
+                             f"joints: give at most {dof + 1} probabilities")
+
+    def draw_masks(self, n: int, dof: int, generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        """(n, dof) bool: n faulty-joint subsets, the count drawn from ``n_faulty_probs`` (inverse
+        CDF of one uniform number per row), the joints uniformly among the subsets of that count
+        (the count lowest of dof uniform numbers per row)."""
+        self.check_dof(dof)
+        p = torch.tensor(self.n_faulty_probs, dtype=torch.float64)
+        cdf = torch.cumsum(p / p.sum(), 0)
+        u = torch.rand(n, generator=generator, dtype=torch.float64)
+        count = torch.searchsorted(cdf, u, right=True).clamp(max=self.max_joints)  # p_k = 0: never k
+        order = torch.rand(n, dof, generator=generator, dtype=torch.float64).argsort(dim=1)
+        chosen = torch.arange(dof).expand(n, dof) < count[:, None]  # rank r < count: faulty
+        return torch.zeros(n, dof, dtype=torch.bool).scatter_(1, order, chosen)
+
+    def joint_delta_deg(self, t_s: torch.Tensor, mask: torch.Tensor,
+                        generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        """(..., dof) float64: each joint's angle error at ``t_s`` (...), zero on the joints
+        ``mask`` (broadcastable to (..., dof)) says are healthy and before the onset."""
+        t = t_s.to(torch.float64)
+        dof = mask.shape[-1]
+        shape = (*t.shape, dof) if self.per == "sample" else (dof,)
+        sizes = Range(size_deg=self.size_deg, distribution=self.distribution, sign=self.sign, per="sample")
+        delta = sizes.delta_deg(torch.zeros(shape, dtype=torch.float64), generator).expand(*t.shape, dof)
+        acts = mask if self.onset_s <= 0.0 else mask & (t >= self.onset_s)[..., None]
+        return torch.where(acts, delta, torch.zeros((), dtype=torch.float64))
+
+    def delta_deg(self, t_s: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        raise ValueError("fault kind multi gives every faulty joint its own size: use joint_delta_deg(t_s, mask, "
+                         "generator) (ur10fd.sim.faults.inject does)")
+
+
 #: The study's fault under the name the first releases used.
 FaultSpec = Offset
 
@@ -287,6 +405,22 @@ def class_masks(dof: int, classes: Optional[Sequence[int]] = None) -> torch.Tens
     return torch.stack([joint_mask(int(c), dof) for c in (range(dof + 1) if classes is None else classes)])
 
 
+def subset_masks(dof: int, max_faulty: int) -> torch.Tensor:
+    """(S, dof) bool: every subset of at most ``max_faulty`` faulty joints, by size (none first),
+    then in lexicographic order of the joints (``itertools.combinations``): for max_faulty = 1 the
+    single-fault classes of :func:`class_masks`."""
+    from itertools import combinations
+
+    max_faulty = _checks.integer("max_faulty", max_faulty, 0, dof)
+    rows = [torch.zeros(dof, dtype=torch.bool)]
+    for k in range(1, max_faulty + 1):
+        for joints in combinations(range(dof), k):
+            m = torch.zeros(dof, dtype=torch.bool)
+            m[list(joints)] = True
+            rows.append(m)
+    return torch.stack(rows)
+
+
 def label_from_mask(mask: torch.Tensor) -> torch.Tensor:
     """Single-label class of a (..., dof) mask: 0 if no joint is faulty, else the 1-based joint.
     Raises if any row has several faulty joints (that task is multi-label)."""
@@ -306,6 +440,8 @@ def inject(q_rad: torch.Tensor, t_s: torch.Tensor, mask: torch.Tensor, fault: Fa
     """
     if q_rad.shape[-1] != mask.shape[-1]:
         raise ValueError(f"mask has {mask.shape[-1]} joints but q_rad has {q_rad.shape[-1]}")
+    if fault.multi_joint:  # each joint its own error
+        return q_rad + torch.deg2rad(fault.joint_delta_deg(t_s, mask, generator)).to(q_rad.dtype) * mask.to(q_rad.dtype)
     delta_rad = torch.deg2rad(fault.delta_deg(t_s, generator)).to(q_rad.dtype)
     return q_rad + delta_rad[..., None] * mask.to(q_rad.dtype)
 

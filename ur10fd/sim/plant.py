@@ -9,7 +9,8 @@ benchmark run it; features are computed after it from ``(q_cmd_rad, pose)``.
 - :meth:`Plant.along`: every given mask over a whole sampled trajectory (the study's data set:
   rows by mask, then time);
 - :meth:`Plant.draw`: ``n`` fresh samples at uniform random times with uniform random classes (no
-  fault or one faulty joint), for the on-the-fly generator.
+  fault or one faulty joint), for the on-the-fly generator; with a multi-joint fault kind
+  (``multi``) the fault draws each sample's faulty joints instead (several at once).
 
 One call of any of them is one *motion*: a fault drawn per motion (``range`` with ``per:
 motion``) is drawn once per call. Every random draw (classes and times, the fault's, the
@@ -36,7 +37,9 @@ class PlantSamples:
     t_s (N,) float64 seconds; q_cmd_rad (N, dof) float64, the commanded joints as measured;
     q_true_rad (N, dof) float64, the joints the arm actually has (commanded + fault); pose
     (N, 4, 4) metres, base -> tool, as measured, in the plant's ``pose_dtype``; mask (N, dof) bool,
-    the joints whose fault acts at t_s (before the onset a faulty joint is not yet faulty).
+    the joints whose fault acts at t_s (before the onset a faulty joint is not yet faulty);
+    offset_rad (N, dof) float64, ``q_true - q_cmd`` before the measurement (each joint's fault;
+    :attr:`offset_deg` in degrees: a joint that lags reads negative).
     """
 
     t_s: torch.Tensor
@@ -45,6 +48,7 @@ class PlantSamples:
     pose: torch.Tensor
     mask: torch.Tensor
     known_label: Optional[torch.Tensor] = None  # the single-fault class, where the plant drew it
+    offset_rad: Optional[torch.Tensor] = None  # q_true - q_cmd, the commanded joints before the measurement
 
     def __len__(self) -> int:
         return self.t_s.shape[0]
@@ -53,6 +57,11 @@ class PlantSamples:
     def label(self) -> torch.Tensor:
         """(N,) int64 single-fault class: 0 = no fault, j = joint j (raises if several are faulty)."""
         return self.known_label if self.known_label is not None else label_from_mask(self.mask)
+
+    @property
+    def offset_deg(self) -> torch.Tensor:
+        """(N, dof) float64: each joint's offset, true minus commanded angle, degrees (0 on healthy joints)."""
+        return torch.rad2deg(self.offset_rad if self.offset_rad is not None else self.q_true_rad - self.q_cmd_rad)
 
 
 class Plant:
@@ -68,6 +77,7 @@ class Plant:
     def __init__(self, robot: Robot, fault: Fault, measurement: Optional[Measurement] = None,
                  pose_dtype: torch.dtype = torch.float64):
         self.robot, self.fault = robot, fault
+        fault.check_dof(robot.dof)
         self.measurement = measurement if measurement is not None else Exact()
         self.true_robot = self.measurement.true_robot(robot)
         self.pose_dtype = pose_dtype
@@ -87,7 +97,7 @@ class Plant:
         pose = self.true_robot.fk(q_true.to(self.pose_dtype))
         q_meas, pose_meas = self.measurement(q_cmd_rad, pose, generator)
         mask = faulty & self.fault.active(t_s)[:, None] if self.fault.onset_s > 0 else faulty
-        return PlantSamples(t_s, q_meas, q_true, pose_meas, mask)
+        return PlantSamples(t_s, q_meas, q_true, pose_meas, mask, offset_rad=q_true - q_cmd_rad)
 
     def along(self, trajectory: Trajectory, sample_hz: float, masks: torch.Tensor,
               generator: Optional[torch.Generator] = None) -> PlantSamples:
@@ -102,8 +112,17 @@ class Plant:
     def draw(self, trajectory: Trajectory, n: int, generator: torch.Generator,
              classes: Optional[Sequence[int]] = None) -> PlantSamples:
         """``n`` samples at uniform random times on the trajectory, each of a uniform random class
-        (0 = no fault, j = joint j faulty; ``classes`` restricts them)."""
+        (0 = no fault, j = joint j faulty; ``classes`` restricts them). A multi-joint fault kind
+        draws the faulty joints itself (:meth:`ur10fd.sim.faults.Multi.draw_masks`, in place of
+        the classes; ``classes`` is then refused)."""
         self._check_dof(trajectory)
+        if self.fault.multi_joint:
+            if classes is not None:
+                raise ValueError(f"classes={list(classes)!r} is not allowed with fault kind {self.fault.kind}: it "
+                                 "draws each sample's faulty joints itself (fault.n_faulty_probs)")
+            faulty = self.fault.draw_masks(n, self.dof, generator)
+            t = torch.rand(n, generator=generator, dtype=torch.float64) * trajectory.duration_s
+            return self.run(t, trajectory.q_rad(t), faulty, generator)
         if classes is None:
             y = torch.randint(0, self.dof + 1, (n,), generator=generator)
         else:
