@@ -237,3 +237,23 @@ def test_float32_batched_sweep_agrees_with_basic_on_the_mean_over_seeds(tmp_path
         assert len(accs) == 8
         means[launcher] = 100 * sum(accs) / len(accs)
     assert abs(means["basic"] - means["batched"]) <= 1.0, means
+
+
+def test_cosine_schedule_members_equal_their_jobs_alone(tmp_path):
+    """Each member's own schedule (its scheduler steps its own learning rate, which the batched
+    Adam takes per member), with the Adam protocol's 20 mini-batches per epoch."""
+    runs = {}
+    for launcher in ("basic", "batched"):
+        r = cli(["-m", "experiment=table_v_adam", "seed=0,1", *F64, "trainer.max_epochs=60",
+                 "trainer.tensorboard=false", f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path / launcher}"],
+                tmp_path)
+        assert r.returncode == 0, r.stderr[-3000:]
+        runs[launcher] = jobs_of(tmp_path / launcher)
+    for name, folder in runs["basic"].items():
+        cb = torch.load(folder / "checkpoints" / "last.pt", weights_only=False)
+        cg = torch.load(runs["batched"][name] / "checkpoints" / "last.pt", weights_only=False)
+        lrs = [h["lr"] for h in cb["trainer"]["history"]]
+        assert lrs[0] > lrs[-1]  # the schedule ran
+        assert max(abs(a["lr"] - b["lr"]) for a, b in zip(cb["trainer"]["history"], cg["trainer"]["history"])) < 1e-15
+        assert max_diff(cb["model"]["state"], cg["model"]["state"]) <= 1e-9
+        assert max_diff(cb["scheduler"], cg["scheduler"]) <= 1e-12

@@ -48,7 +48,10 @@ def test_bench_quick_runs_and_writes_sane_json(tmp_path, capsys):
     assert [(r["mode"], r["K"]) for r in res["batched"]] == [("eager", 1), ("eager", 8)]  # quick: no compile, no K = 32
     assert all(r["ratio_vs_plain_jobs"] > 0 for r in res["batched"])
     # quick sizes stop at batch 1000, below the FK target's batch >= 10 000, and at K = 8
-    assert set(res["targets"]) == set(bench.TARGETS) - {"fk_ratio_min_batch_ge_10k", "batched_k32_over_plain_jobs"}
+    assert set(res["targets"]) == set(bench.TARGETS) - {"fk_ratio_min_batch_ge_10k", "batched_k32_over_plain_jobs",
+                                                        "batched_k32_fast_tanh_over_plain_jobs"}
+    sw = res["sweep"]  # the quick sweep: 2 jobs of 3 epochs by each launcher
+    assert sw["basic"]["jobs"] == sw["batched"]["jobs"] == 2 and sw["batched_over_basic"] > 0
     for t in res["targets"].values():
         assert t["met"] in (True, False, None) and math.isfinite(t["value"])
 

@@ -77,7 +77,9 @@ def test_report_tables(sweep, tmp_path):
     # per fault size: seed at 0.5 deg / 200 Hz is 90.00 against 97.48 -> 7.48; adam 99.50 -> 2.02 and 38.98
     assert "| seed | – | 7.48 | – | 7.48 | 1 |" in c
     assert "| adam | – | 2.02 | 38.98 | 20.50 | 2 |" in c
-    assert c.index("| seed_trainscg | 85.00 | 26.98 | 1 |") < c.index("| adam | 97.00 | 38.98 | 1 |")  # ranked by gap
+    # one run: its median and interval are its value; neither holds the paper's, so ranked by gap
+    assert c.index("| seed_trainscg | 85.00 [85.00, 85.00] | 0 of 1 | 26.98 | 1 |") < c.index(
+        "| adam | 97.00 [97.00, 97.00] | 0 of 1 | 38.98 | 1 |")
     t = (out / "tradeoff.md").read_text()
     assert "| adam | 50 | 1000 | 0.1 | 5.0 | 97.00 | 10 |" in t
 
@@ -106,3 +108,30 @@ def test_report_cli_errors(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ur10fd.report", str(tmp_path / "empty")], capture_output=True, text=True,
                        cwd=Path(__file__).resolve().parent.parent)
     assert r.returncode == 2 and r.stderr.startswith("ur10fd.report: error: no completed metrics.json")
+
+
+def test_quantiles_and_interval():
+    from ur10fd.jobs.report import interval, quantile
+
+    v = [float(x) for x in range(21)]  # 0..20: type-7 quantiles are exact multiples
+    assert quantile(v, 0.5) == 10 and quantile(v, 0.025) == 0.5 and quantile(v, 0.975) == 19.5
+    assert interval([3.0, 1.0, 2.0]) == (2.0, 1.05, 2.95)
+    assert quantile([], 0.5) != quantile([], 0.5)  # nan
+
+
+def test_closeness_ranks_by_whether_the_paper_is_inside_the_interval(tmp_path):
+    """21 seeds of a wide protocol holding the paper's 0.1 deg / 200 Hz value (67.33) rank above a
+    tight protocol whose median is nearer but whose interval misses it; the cells show the median
+    and the 95 % interval from 10 seeds on."""
+    for seed in range(21):
+        train_run(tmp_path, "wide", 0.1, 200, seed, 0.40 + 0.03 * seed)  # 40 % .. 100 % by 3: median 70
+        train_run(tmp_path, "tight", 0.1, 200, seed, 0.675 + 0.0001 * seed)  # 67.50 .. 67.70
+    write_report(tmp_path, tmp_path / "out", PAPER)
+    c = (tmp_path / "out" / "closeness.md").read_text()
+    wide = next(line for line in c.splitlines() if line.startswith("| wide |"))
+    tight = next(line for line in c.splitlines() if line.startswith("| tight |"))
+    assert "| 1 of 1 |" in wide and "| 0 of 1 |" in tight
+    assert c.index("| wide |") < c.index("| tight |")
+    assert "70.00 [41.50, 98.50]" in wide  # 2.5 %: halfway from 40 to 43; 97.5 %: from 97 to 100
+    t5 = (tmp_path / "out" / "table_v.md").read_text()
+    assert "70.00 [41.50, 98.50] (21)" in t5

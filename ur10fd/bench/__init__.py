@@ -67,6 +67,8 @@ TARGETS = {
     "generation_workspace_share_of_step": ("<=", 0.30, "experiment=workspace generation (fresh random motions) / (generation + its training step)"),
     "batched_k32_over_plain_jobs": (">=", 15.0, "batched training (compiled, exact tanh) model-samples/s at K = 32 over 32 plain jobs"),
     "online_workspace_p99_us": ("<=", 100.0, "p99 latency of one sample, the monitor with the workspace diagnoser (nominal FK included), us"),
+    "batched_k32_fast_tanh_over_plain_jobs": (">=", 15.0, "the same with fast_tanh (tanh as 2 sigmoid(2z) - 1; hydra.launcher.fast_tanh=true)"),
+    "sweep_batched_over_basic": (">=", 6.0, "8-seed training sweep (experiment=table_v_adam, 200 Hz), basic launcher wall time / hydra/launcher=batched"),
     "memory_800hz_peak_mb": ("report", None, "peak RSS of an 800 Hz training job, MB (bounded: reported)"),
 }
 
@@ -116,6 +118,11 @@ def evaluate_targets(res: dict) -> dict:
     k32 = [r for r in res.get("batched", []) if r.get("mode") == "compiled" and r.get("K") == 32]
     if k32:
         got["batched_k32_over_plain_jobs"] = k32[0]["ratio_vs_plain_jobs"]
+    k32f = [r for r in res.get("batched", []) if r.get("mode") == "compiled, fast_tanh" and r.get("K") == 32]
+    if k32f:
+        got["batched_k32_fast_tanh_over_plain_jobs"] = k32f[0]["ratio_vs_plain_jobs"]
+    if res.get("sweep", {}).get("batched_over_basic") is not None:
+        got["sweep_batched_over_basic"] = res["sweep"]["batched_over_basic"]
     out = {}
     for key, value in got.items():
         op, thr, what = TARGETS[key]
@@ -145,7 +152,8 @@ def table(res: dict) -> str:
     fmt = {"fk_ratio_min_batch_ge_10k": "{:.2f}", "generation_share_of_step": "{:.1%}",
            "trainer_over_bare_loop": "{:.3f}", "online_p99_us": "{:.1f} us", "memory_800hz_peak_mb": "{:.0f} MB",
            "generation_workspace_share_of_step": "{:.1%}", "online_workspace_p99_us": "{:.1f} us",
-           "batched_k32_over_plain_jobs": "{:.2f}x"}
+           "batched_k32_over_plain_jobs": "{:.2f}x", "batched_k32_fast_tanh_over_plain_jobs": "{:.2f}x",
+           "sweep_batched_over_basic": "{:.2f}x"}
     for key, t in res.get("targets", {}).items():
         met = "reported" if t["met"] is None else ("yes" if t["met"] else "**no**")
         lines.append(f"| {t['what']} | {fmt[key].format(t['value'])} | {t['target'] or '-'} | {met} |")
@@ -173,13 +181,20 @@ def table(res: dict) -> str:
         else:
             extra.append(f"batched {r['mode']}, K = {r['K']}: {r['model_samples_per_s']:,.0f} model-samples/s, "
                          f"{r['ratio_vs_plain_jobs']:.2f}x {r['K']} plain jobs")
+    if res.get("sweep"):
+        sw = res["sweep"]
+        for name in ("basic", "batched"):
+            r = sw.get(name, {})
+            extra.append(f"sweep `{sw['sweep']}`, {name} launcher: " + (r["error"] if "error" in r else
+                         f"{r['wall_s']:.1f} s for {r['jobs']} jobs, mean test accuracy {100 * r['mean_test_accuracy']:.2f} %"))
     mi = res["machine"]
     extra.append(f"machine: {mi['cpu']}, {mi['logical_cpus']} logical CPUs, torch {mi['torch']} on {mi['torch_threads']} "
                  f"thread(s), numpy {mi['numpy']}, load average at start {mi['load_average_at_start']}")
     return "\n".join(lines + [""] + [f"- {e}" for e in extra])
 
 
-SECTIONS = ("fk", "generation", "trainer", "online", "memory", "generation_workspace", "online_workspace", "batched")
+SECTIONS = ("fk", "generation", "trainer", "online", "memory", "generation_workspace", "online_workspace", "batched",
+            "sweep")
 
 
 def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections: Sequence[str] = SECTIONS) -> dict:
@@ -213,6 +228,10 @@ def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections
         from ur10fd.bench.batched import bench_batched
 
         res["batched"] = bench_batched(ks=(1, 8) if quick else (1, 8, 32), repeats=5 if quick else 101, compile=not quick)
+    if "sweep" in sections:
+        from ur10fd.bench.sweep import bench_sweep
+
+        res["sweep"] = bench_sweep(quick)
     res["targets"] = evaluate_targets(res)
     res["wall_s"] = time.perf_counter() - t0
     out = Path(out)

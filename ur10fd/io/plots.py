@@ -61,7 +61,26 @@ def curves_figure(history: Sequence[dict]):
     return fig
 
 
+#: The resolution of every saved figure (and of its TensorBoard image).
+DPI = 110
+
+
+def png_bytes(fig) -> tuple[bytes, tuple[int, int]]:
+    """The figure as PNG bytes at :data:`DPI` and their (width, height) in pixels, rendered once
+    per figure (kept on it for :func:`save`)."""
+    cached = getattr(fig, "_ur10fd_png", None)
+    if cached is None:
+        import io
+
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI)
+        png = buf.getvalue()
+        width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")  # the IHDR chunk
+        cached = fig._ur10fd_png = (png, (width, height))
+    return cached
+
+
 def save(fig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    path.write_bytes(png_bytes(fig)[0])
     plt.close(fig)

@@ -42,8 +42,16 @@ class TensorBoardRun:
             self.writer.add_scalar(k, v, 0)
 
     def figure(self, tag: str, fig, step: int = 0) -> None:
+        """The figure as the PNG :func:`ur10fd.io.plots.save` writes (rendered once: the bytes are
+        kept on the figure, and ``save`` writes them instead of drawing it again)."""
         if self.writer:
-            self.writer.add_figure(tag, fig, global_step=step, close=False)
+            from tensorboard.compat.proto.summary_pb2 import Summary
+
+            from ur10fd.io.plots import png_bytes
+
+            png, (width, height) = png_bytes(fig)
+            image = Summary.Image(height=height, width=width, colorspace=4, encoded_image_string=png)
+            self.writer._get_file_writer().add_summary(Summary(value=[Summary.Value(tag=tag, image=image)]), step)
 
     def pr_curves(self, post: torch.Tensor, y: torch.Tensor, names: Sequence[str], step: int = 0) -> None:
         if not self.writer:

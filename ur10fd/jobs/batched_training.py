@@ -22,8 +22,10 @@ the batch plan (samples per epoch, batch size, validation size). Anything else r
 
 from __future__ import annotations
 
+import copy
 import logging
 import time
+import warnings
 from typing import Callable, Optional, Sequence
 
 import torch
@@ -37,6 +39,7 @@ from ur10fd.learn.batched import (
     compile_adam_step,
     compile_loss_and_grad,
 )
+from ur10fd.learn.data import FixedBatches
 from ur10fd.learn.models import FeedForward
 
 log = logging.getLogger("ur10fd.train")
@@ -95,6 +98,22 @@ def _opt_value(job, key: str) -> float:
     return float(job.learner.optimizer.param_groups[0][key])
 
 
+class _Row:
+    """Stands in for a member's model in its trainer's bookkeeping while the group trains: the
+    weights kept at an improving epoch are a marker (the group copies the row into ``best``), made
+    a real state dict only when something reads it (a checkpoint, the end of the fit)."""
+
+    def __init__(self, k: int):
+        self.marker = {"__batched_row__": k}
+
+    def state_dict(self) -> dict:
+        return self.marker
+
+
+def _is_marker(state) -> bool:
+    return isinstance(state, dict) and "__batched_row__" in state  # (the trainer keeps a deep copy of it)
+
+
 class _Member:
     """One member's view: its job, index, whether it still trains."""
 
@@ -102,6 +121,8 @@ class _Member:
         self.k, self.job, self.trainer = k, job, job.trainer
         self.state = "training" if not job.trainer.done else "fitted"
         self.error: Optional[BaseException] = None
+        self.checkpoint_every = int(job.cfg.trainer.checkpoint_every)
+        self.row = _Row(k)
 
 
 def _batched_optimiser(kind: str, model: BatchedFeedForward, jobs: Sequence) -> object:
@@ -150,12 +171,27 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
     y_val = torch.stack([j.trainer.y_val for j in jobs])
     task = jobs[0].trainer.task
     t0 = time.perf_counter()
-    stacked: dict = {}  # full batch: the members' (unchanging) tensors stacked once
+    batches = GroupBatches([j.source for j in jobs], model.dtype)
+
+    best = model.flat.clone()  # each member's kept weights (its trainer holds a marker meanwhile)
+
+    def materialise(m: _Member) -> None:
+        """The member's own model, optimiser and kept weights made real (before a checkpoint)."""
+        if _is_marker(m.trainer.best_model_state):
+            _load_row(m, best[m.k])
+            m.trainer.best_model_state = copy.deepcopy(m.job.learner.model.state_dict())
+        _sync(model, opt, m, with_optimiser=True)
+
+    for m in members:
+        saver, payload = m.job.saver, m.job.saver.payload
+        saver.payload = lambda which, m=m, payload=payload: (materialise(m), payload(which))[1]
+        m.trainer.model = m.row
 
     def fitted(m: _Member) -> None:
         m.state = "fitted"
-        _sync(model, opt, m, with_optimiser=True)
-        m.job.saver.save("last")
+        m.job.saver.save("last")  # (materialised: the member's model holds its last weights)
+        del m.job.saver.payload  # the writer's own again
+        m.trainer.model = m.job.learner.model
         m.trainer.restore_best()
         m.job.saver.save("best")
         if on_fitted is not None:
@@ -171,8 +207,8 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
         if should_stop is not None and should_stop():
             for m in active:
                 if m.trainer.epoch > 0:
-                    _sync(model, opt, m, with_optimiser=True)
                     m.job.saver.save("last")
+                m.trainer.model = m.job.learner.model
             return False
         mask = torch.tensor([m.state == "training" for m in members])
         mask_arg = None if len(active) == K else mask
@@ -180,15 +216,7 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
         for m in active:
             m.trainer.mid_epoch = True
         totals, count = [0.0] * K, 0
-        its = [iter(m.job.source) if m.state == "training" else None for m in members]
-        while True:
-            got = [next(it, None) if it is not None else None for it in its]
-            first = next((b for b in got if b is not None), None)
-            if first is None:
-                break
-            if any(b is None for b, m in zip(got, members) if m.state == "training"):
-                raise RuntimeError("the members' batch sources ran out at different batches")
-            X, y = _stack(got, first, stacked)
+        for X, y in batches.epoch([m.state == "training" for m in members]):
             B = int(y.shape[1])
             if kind == "adam":
                 losses = step(X, y, mask_arg)
@@ -201,20 +229,24 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
         for m in active:
             sch = m.job.learner.scheduler
             if sch is not None:
-                sch.step()
+                with warnings.catch_warnings():  # the member's own optimiser never steps: it only holds the lr
+                    warnings.filterwarnings("ignore", message="Detected call of `lr_scheduler.step", category=UserWarning)
+                    sch.step()
                 opt.lr[m.k] = _opt_value(m.job, "lr")
             elif kind == "traingdx":
                 m.job.learner.optimizer.param_groups[0]["lr"] = float(opt.lr[m.k])
         logits = model(X_val)  # (K, n_val, C)
+        v_loss, v_acc = _validation(logits, y_val, task, scale)
         for m in active:
             k = m.k
-            val_loss = float(m.trainer.loss_fn(logits[k], y_val[k])) / scale
-            val_acc = task.headline(logits[k], y_val[k])
-            _sync(model, opt, m, with_optimiser=(m.trainer.epoch + 1) % m.job.cfg.trainer.checkpoint_every == 0)
+            val_loss, val_acc = v_loss[k], v_acc[k]
+            if val_loss < m.trainer.best_val_loss or m.trainer.select == "last":
+                best[k].copy_(model.flat[k])  # the weights end_epoch keeps (before its on_epoch may save them)
             try:
                 m.trainer.end_epoch(totals[k] / max(count, 1), val_loss, val_acc, lrs[k], t0)
             except Exception as exc:  # noqa: BLE001 - this member fails, the group goes on
                 m.state, m.error = "failed", exc
+                m.trainer.model = m.job.learner.model
                 m.job.tb.close()
                 if on_failed is not None:
                     on_failed(k, exc)
@@ -224,24 +256,78 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
                 fitted(m)
 
 
-def _stack(got: list, first: tuple, cache: dict) -> tuple[torch.Tensor, torch.Tensor]:
-    """The members' batches as (K, B, F) and (K, B); a stopped member's slot is zeros (masked)."""
-    key = tuple(id(b[0]) if b is not None else None for b in got)
-    if cache.get("key") == key:
-        return cache["X"], cache["y"]
-    Xs = [b[0] if b is not None else torch.zeros_like(first[0]) for b in got]
-    ys = [b[1] if b is not None else torch.zeros_like(first[1]) for b in got]
-    X, y = torch.stack(Xs), torch.stack(ys)
-    if all(b is not None for b in got):  # a full-batch source yields the same tensors every epoch
-        cache.update(key=key, X=X, y=y, refs=got)
-    return X, y
+class GroupBatches:
+    """The members' batch sources as one: each epoch's batches stacked (K, B, F) and (K, B).
+
+    Members on :class:`~ur10fd.learn.data.FixedBatches` (the case the launcher groups): their data
+    stacked once, each active member's epoch order drawn from its own generator exactly as its
+    source would draw it (``torch.randperm`` per epoch; nothing for a full batch), and every batch
+    one gather for the whole group. A stopped member draws nothing (its source's state stays where
+    it stopped) and its rows are whatever is at hand (masked). Other sources: iterated together."""
+
+    def __init__(self, sources: Sequence, dtype: torch.dtype):
+        self.sources = list(sources)
+        self.fixed = all(type(s) is FixedBatches for s in self.sources) and len(
+            {(len(s.y), s.batch_size, s.shuffle) for s in self.sources}) == 1
+        if self.fixed:
+            self.X = torch.stack([s.X for s in self.sources]).to(dtype)  # (K, n, F)
+            self.y = torch.stack([s.y for s in self.sources])
+            self.n, self.batch_size = self.X.shape[1], self.sources[0].batch_size
+
+    def epoch(self, active: Sequence[bool]):
+        if not self.fixed:
+            yield from self._zipped(active)
+            return
+        if self.batch_size is None:
+            yield self.X, self.y
+            return
+        order = torch.stack([torch.randperm(self.n, generator=s._g) if a and s.shuffle else torch.arange(self.n)
+                             for s, a in zip(self.sources, active)])
+        # the whole epoch in its order, one gather; its batches are slices (views) of it
+        X = torch.gather(self.X, 1, order.unsqueeze(-1).expand(-1, -1, self.X.shape[2]))
+        y = torch.gather(self.y, 1, order)
+        for i in range(0, self.n, self.batch_size):
+            yield X[:, i:i + self.batch_size], y[:, i:i + self.batch_size]
+
+    def _zipped(self, active: Sequence[bool]):
+        its = [iter(s) if a else None for s, a in zip(self.sources, active)]
+        while True:
+            got = [next(it, None) if it is not None else None for it in its]
+            first = next((b for b in got if b is not None), None)
+            if first is None:
+                return
+            if any(b is None for b, a in zip(got, active) if a):
+                raise RuntimeError("the members' batch sources ran out at different batches")
+            yield (torch.stack([b[0] if b is not None else torch.zeros_like(first[0]) for b in got]),
+                   torch.stack([b[1] if b is not None else torch.zeros_like(first[1]) for b in got]))
+
+
+def _validation(logits: torch.Tensor, y: torch.Tensor, task, scale: float) -> tuple[list[float], list[float]]:
+    """Every member's validation loss (the task's, as its trainer computes it: the mean over the
+    set, times ``scale`` and back) and headline, from logits (K, n, C): one pass for the group
+    for the softmax cross-entropy and accuracy of ``fault_class``; the task's own functions per
+    member otherwise."""
+    K = logits.shape[0]
+    if getattr(task, "name", "") == "fault_class":
+        loss = torch.nn.functional.cross_entropy(logits.reshape(-1, logits.shape[-1]), y.reshape(-1),
+                                                 reduction="none").view(K, -1).mean(1)
+        if scale != 1.0:
+            loss = loss * scale
+        acc = (logits.argmax(-1) == y).to(torch.float64).mean(1)
+        return (loss.double() / scale).tolist(), acc.tolist()
+    losses = [float(task.loss(logits[k], y[k]) * scale) / scale for k in range(K)]
+    return losses, [task.headline(logits[k], y[k]) for k in range(K)]
 
 
 @torch.no_grad()
+def _load_row(m: _Member, row: torch.Tensor) -> None:
+    torch.nn.utils.vector_to_parameters(row.clone(), m.job.learner.model.parameters())
+
+
 def _sync(model: BatchedFeedForward, opt, m: _Member, with_optimiser: bool) -> None:
     """Member k's weights (and optimiser state) into its own model (optimiser): what its
-    trainer's bookkeeping and checkpoint writer read."""
-    torch.nn.utils.vector_to_parameters(model.flat[m.k].clone(), m.job.learner.model.parameters())
+    checkpoint writer reads."""
+    _load_row(m, model.flat[m.k])
     if with_optimiser:
         m.job.learner.optimizer.load_state_dict(opt.member_state_dict(m.k))
 

@@ -559,7 +559,6 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
-    from ur10fd.config.compose import compose_config
     from ur10fd.resources import conf_dir
 
     root = conf_dir()
@@ -602,14 +601,26 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
     base = _base_config(config_name, tuple(first[ov.key_or_group] for ov in group_ovs))
     for ov in key_ovs:
         _check_key(base, ov.key_or_group, _values(ov))
-    # every value of every override, the others at their first value, composed and checked whole
-    runs = [list(first.values())]
-    for ov in group_ovs + key_ovs:
+    # every value of every override, the others at their first value, composed and checked whole:
+    # Hydra composes once per choice of the config groups; a plain key's value is set on a copy of
+    # that (as Hydra applies it, after the defaults), so a long sweep of seeds costs no compositions
+    firsts = {ov.key_or_group: _values(ov)[0] for ov in key_ovs}
+    runs = [(tuple(first[ov.key_or_group] for ov in group_ovs), firsts)]
+    for ov in group_ovs:
         for v in _values(ov)[1:]:
-            runs.append([_text(ov.key_or_group, v) if o.key_or_group == ov.key_or_group else first[o.key_or_group]
-                         for o in group_ovs + key_ovs])
-    for overrides in runs:
-        cfg = _compose(compose_config, config_name, overrides)
+            runs.append((tuple(_text(o.key_or_group, v) if o is ov else first[o.key_or_group] for o in group_ovs),
+                         firsts))
+    for ov in key_ovs:
+        for v in _values(ov)[1:]:
+            runs.append((runs[0][0], {**firsts, ov.key_or_group: v}))
+    for group_texts, keys in runs:
+        cfg = _base_config(config_name, group_texts).copy()
+        try:
+            for key, v in keys.items():
+                OmegaConf.update(cfg, key, v, merge=True)
+        except Exception as exc:  # noqa: BLE001 - as a composition's error: one line naming the overrides
+            texts = [*group_texts, *(_text(k, v) for k, v in keys.items())]
+            raise ValueError(f"{' '.join(texts)}: {str(exc).splitlines()[0]}") from None
         if check is not None:
             check(cfg)
 

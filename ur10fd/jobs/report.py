@@ -69,13 +69,39 @@ def mean_sd(values: list[float]) -> tuple[float, float, int]:
     return statistics.fmean(vals), (statistics.stdev(vals) if len(vals) > 1 else 0.0), len(vals)
 
 
+#: From this many seeds on, a cell shows the median and the 95 % interval of its runs instead of
+#: mean ± sd: a chaotic protocol's runs are not normal (an early stop a few epochs apart moves a
+#: 0.1 deg run by tens of points), and a paper's single run is judged against the runs' spread.
+MEDIAN_FROM = 10
+
+
+def quantile(values: list[float], q: float) -> float:
+    """The q-quantile of ``values`` with linear interpolation between order statistics (numpy's
+    default, type 7)."""
+    v = sorted(values)
+    if not v:
+        return float("nan")
+    h = (len(v) - 1) * q
+    lo = math.floor(h)
+    return v[lo] + (h - lo) * (v[min(lo + 1, len(v) - 1)] - v[lo])
+
+
+def interval(values: list[float], level: float = 0.95) -> tuple[float, float, float]:
+    """(median, low, high): the median and the central ``level`` interval of the runs' values."""
+    vals = [v for v in values if not math.isnan(v)]
+    a = (1 - level) / 2
+    return quantile(vals, 0.5), quantile(vals, a), quantile(vals, 1 - a)
+
+
 def fmt(metric: str, values: list[float]) -> str:
     m, sd, n = mean_sd(values)
     if n == 0:
         return "–"
-    if metric == "cross_entropy_per_element":
-        return f"{m:.4f}" + (f" ± {sd:.4f}" if n > 1 else "")
-    return f"{100 * m:.2f}" + (f" ± {100 * sd:.2f}" if n > 1 else "")
+    scale, digits = (1.0, 4) if metric == "cross_entropy_per_element" else (100.0, 2)
+    if n >= MEDIAN_FROM:
+        med, lo, hi = (scale * x for x in interval(values))
+        return f"{med:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    return f"{scale * m:.{digits}f}" + (f" ± {scale * sd:.{digits}f}" if n > 1 else "")
 
 
 def fmt_paper(metric: str, v: Optional[float]) -> str:
@@ -136,7 +162,8 @@ def table_v(train: list[dict], paper: dict, tags: Optional[list[str]] = None, ti
     paper_rows = _paper_rows(paper, "table_v_static_offset") if paper else []
     cells = sorted({(fd, fr) for t, fd, fr in groups if t in tags}, key=lambda k: (-k[0], k[1]))
     out = [f"# {title}: static offsets, test split\n",
-           "Mean ± standard deviation over seeds (n = seeds per cell); percentages except cross-entropy. "
+           f"Mean ± standard deviation over seeds (n = seeds per cell); from {MEDIAN_FROM} seeds on, the median "
+           "[2.5 %, 97.5 %] of the runs (their central 95 % interval). Percentages except cross-entropy. "
            "`paper` is the study's published value.\n"]
     def paper_for(cell):
         return next((p for p in paper_rows if _close(p["fault_deg"], cell[0]) and _close(p["freq_hz"], cell[1])), None)
@@ -209,8 +236,10 @@ def tradeoff(train: list[dict], tags: Optional[list[str]] = None) -> str:
 
 
 def closeness(train: list[dict], paper: dict, fault_deg: float = 0.1) -> str:
-    """Which protocol reproduces the published row at ``fault_deg``: per tag, the mean accuracy at
-    each rate beside the paper's and the mean absolute gap (points)."""
+    """Which protocol reproduces the published row at ``fault_deg``: per tag and rate, the median
+    and central 95 % interval of its runs' test accuracy beside the paper's value; protocols ranked
+    by how many of the paper's rates fall inside their interval, then by the mean absolute gap of
+    their medians."""
     rows = [r for r in train if _close(r["config"]["fault_deg"], fault_deg)
             and _f(r["config"]["disturbance"]["amplitude_deg"]) == 0.0]
     paper_rows = {float(p["freq_hz"]): p["accuracy"] for p in _paper_rows(paper, "table_v_static_offset")
@@ -220,20 +249,25 @@ def closeness(train: list[dict], paper: dict, fault_deg: float = 0.1) -> str:
     for r in rows:
         by_tag[r["config"].get("tag") or "untagged"][float(r["config"]["freq"])].append(100 * r["test"]["accuracy"])
     out = [f"# Which protocol reproduces the published {fault_deg:g} deg row\n",
-           "Test accuracy (%), mean over seeds, and the mean absolute gap to the study's Table V over the rates "
-           "(points). Sorted by gap.\n",
-           "| protocol | " + " | ".join(f"{fr:g} Hz" for fr in rates) + " | mean abs gap (points) | seeds |",
-           "| --- | " + " | ".join("---" for _ in rates) + " | --- | --- |",
-           "| paper | " + " | ".join(f"{paper_rows.get(fr, float('nan')):.2f}" for fr in rates) + " | 0 | |"]
+           "Test accuracy (%) over seeds: the median and, in brackets, the central 95 % interval of the runs "
+           "(2.5 % and 97.5 % quantiles, linear interpolation). A protocol whose early stop turns a few ulps into "
+           "another stopping epoch spreads widely, so the published value (one run) is judged by whether it falls "
+           "inside the interval. Ranked by the rates where it does (`inside`), then by the mean absolute gap "
+           "between the medians and the paper (points).\n",
+           "| protocol | " + " | ".join(f"{fr:g} Hz" for fr in rates) + " | inside | median gap (points) | seeds |",
+           "| --- | " + " | ".join("---" for _ in rates) + " | --- | --- | --- |",
+           "| paper | " + " | ".join(f"{paper_rows.get(fr, float('nan')):.2f}" for fr in rates) + " | | 0 | |"]
     scored = []
     for tag, per_rate in by_tag.items():
-        means = {fr: statistics.fmean(v) for fr, v in per_rate.items()}
-        gaps = [abs(means[fr] - paper_rows[fr]) for fr in means if fr in paper_rows]
-        scored.append((statistics.fmean(gaps) if gaps else float("inf"), tag, means,
-                       min(len(v) for v in per_rate.values())))
-    for gap, tag, means, n in sorted(scored):
-        cells = " | ".join(f"{means[fr]:.2f}" if fr in means else "–" for fr in rates)
-        out.append(f"| {tag} | {cells} | {gap:.2f} | {n} |")
+        stats = {fr: interval(v) for fr, v in per_rate.items()}
+        inside = sum(1 for fr, (_, lo, hi) in stats.items() if fr in paper_rows and lo <= paper_rows[fr] <= hi)
+        gaps = [abs(stats[fr][0] - paper_rows[fr]) for fr in stats if fr in paper_rows]
+        scored.append((-inside, statistics.fmean(gaps) if gaps else float("inf"), tag, stats, inside,
+                       sum(1 for fr in stats if fr in paper_rows), min(len(v) for v in per_rate.values())))
+    for _, gap, tag, stats, inside, n_rates, n in sorted(scored):
+        cells = " | ".join(f"{stats[fr][0]:.2f} [{stats[fr][1]:.2f}, {stats[fr][2]:.2f}]" if fr in stats else "–"
+                           for fr in rates)
+        out.append(f"| {tag} | {cells} | {inside} of {n_rates} | {gap:.2f} | {n} |")
     out += ["", gap_by_fault(train, paper)]
     return "\n".join(out) + "\n"
 
