@@ -179,6 +179,7 @@ def test_plan_groups_what_shares_a_computation():
 
     configs = [cfg("seed=0"), cfg("seed=1"), cfg("seed=2", "fault_deg=0.1"), cfg("freq=50"),
                cfg("data.source=on_the_fly"), cfg("optim=sgd"), cfg("seed=3", "optim.lr=0.003")]
+    assert bt.why_not(cfg("model=window_mlp", "data.window=10")).startswith("model=window_mlp is a sequence model")
     tasks = bt.plan(configs)
     groups = sorted(sorted(t) for t in tasks)
     # same shapes and optimiser kind (seed, fault size, learning rate differ): one group; another

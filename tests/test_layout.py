@@ -94,6 +94,8 @@ CASES = [(g, o) for g in ("robot", "trajectory", "fault", "measurement", "featur
 def test_every_option_composes_and_builds(group, option):
     extra = {("robot", "iiwa14"): SEVEN,
              ("trajectory", "file"): [f"trajectory.path={Path(__file__).parent / 'data' / 'motions' / 'study_path.csv'}"],
+             ("fault", "multi"): ["task=fault_multilabel"],  # several faulty joints: not fault_class's classes
+             **{("model", m): ["data.window=10"] for m in ("gru", "tcn", "window_mlp")},  # they train on windows
              }.get((group, option), [])
     cfg = compose_config("train", [f"{group}={option}", *extra])
     validate(cfg)  # builds every component of the composed config

@@ -183,7 +183,7 @@ def test_the_config_builds_multi_and_refuses_its_bad_values():
                                                  "onset_s=1.5", "fault.size_deg=[0.2,0.4]"]))
     assert sc.fault == Multi(n_faulty_probs=[0.5, 0.5], per="motion", onset_s=1.5, size_deg=[0.2, 0.4])
     assert sc.fault.describe() == "0..1 faulty joints (p 0.5/0.5), each +-0.2..0.4 deg log_uniform per motion, from 1.5 s"
-    check_overrides(["fault=multi", "measurement=noisy"], "train", validate)
+    check_overrides(["fault=multi", "measurement=noisy", "task=fault_multilabel"], "train", validate)
     for args, message in [
         (["fault=multi", "fault.n_faulty_probs=[0.5,0.4]"], "fault.n_faulty_probs must sum to 1"),
         (["fault=multi", "fault.n_faulty_probs=[1.0]"], "is not allowed for training: the fault never moves a joint"),

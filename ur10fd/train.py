@@ -25,9 +25,9 @@ def main(cfg: DictConfig) -> float:
     from ur10fd import jobs
 
     result = run_job("ur10fd.train", lambda out, ov: jobs.train(cfg, out, ov), jobs.training.closing_line)
-    # The sweep objective (an Optuna sweeper maximises it): validation, never test, accuracy, so a
-    # hyper-parameter search selects on validation only.
-    return float("nan") if result is None else float(result["val"]["accuracy"])
+    # The sweep objective (an Optuna sweeper maximises it): validation, never test, so a
+    # hyper-parameter search selects on validation only (the task's headline: accuracy for fault_class).
+    return float("nan") if result is None else jobs.training.objective(result)
 
 
 if __name__ == "__main__":

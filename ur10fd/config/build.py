@@ -122,6 +122,124 @@ def check_memory(cfg, sc: Scenario, classes: int, what: str, extra_bytes: float 
 
 
 
+# --------------------------------------------------------------------------------------------
+# What data a training job serves its model (per-sample rows or causal windows of motions)
+# --------------------------------------------------------------------------------------------
+#: ``data.*`` keys of the sequence models only, and their defaults (a per-sample model refuses them).
+WINDOW_KEYS = {"window": None, "stride": None, "warmup": 0, "n_motions": None, "windows_per_call": 1,
+               "onset_prob": 0.0}
+#: A sequence model on a trajectory kind that makes new motions (``random``), ``data.n_motions``
+#: null: this many random motions (each run once per class), and for ``fault=multi`` (each run
+#: once per faulty-joint subset) :data:`MOTIONS_MULTI`.
+MOTIONS, MOTIONS_MULTI = 20, 10
+#: Fixed windows with a one-motion trajectory kind (``linear``, ``waypoints``, ``file``),
+#: ``data.n_motions`` null: the motion is cut into this many time blocks.
+TIME_BLOCKS = 20
+
+
+def is_sequence_model(name: str) -> bool:
+    """Whether ``model=name`` is a causal sequence model ((B, T, F) -> (B, T, C), its class has
+    ``sequence = True``: gru, tcn, window_mlp) rather than a per-sample one (bpnn, mlp)."""
+    from ur10fd.learn.models import MODELS
+
+    return name in MODELS and bool(getattr(MODELS.get(name), "sequence", False))
+
+
+@dataclass
+class DataPlan:
+    """How a training config's data is served. ``split``: ``samples`` (a per-sample model: the
+    study's rows, stratified), ``motions`` (a sequence model on a trajectory kind that makes new
+    motions: ``n_motions`` random motions, each run once per class / subset, the split by motion)
+    or ``time_blocks`` (a sequence model on one motion: the motion run once per class / subset,
+    cut into ``n_motions`` time blocks, the split by block). ``n_runs``: plant runs of a whole
+    motion (the memory estimate). ``window`` / ``stride`` for the sequence models."""
+
+    sequence: bool
+    split: str
+    n_runs: int
+    n_motions: int
+    window: Optional[int] = None
+    stride: Optional[int] = None
+
+
+def _split_sizes(n: int, train: float, val: float) -> tuple[int, int, int]:
+    from ur10fd.sim.trajectory import matlab_round
+
+    a, b = matlab_round(train * n), matlab_round(val * n)
+    return a, b, n - a - b
+
+
+def _multi_counts(fault) -> list[int]:
+    return [k for k, p in enumerate(fault.n_faulty_probs) if p > 0]
+
+
+def data_plan(cfg: DictConfig, sc: Scenario) -> DataPlan:
+    """The data a training config asks for, checked: a per-sample model with a ``data.window``
+    key, a sequence model without ``data.window``, ``task=fault_class`` on a fault that makes
+    several joints faulty at once, windows longer than what they are cut from, a time-block split
+    that leaves a part empty: each a one-line ``ValueError`` naming the key, before any work."""
+    from ur10fd.learn.data import fault_subsets
+    from ur10fd.learn.sequences import MAX_BATCH_SAMPLES
+
+    data, name = cfg.data, cfg.model.name
+    multi = bool(getattr(sc.fault, "multi_joint", False))
+    if multi and cfg.task.name == "fault_class" and any(k > 1 for k in _multi_counts(sc.fault)):
+        raise ValueError(f"task=fault_class is not allowed with fault=multi (up to {sc.fault.max_joints} faulty joints "
+                         "at once): its classes are one joint or none; use task=fault_multilabel or fault_heads")
+    seq = is_sequence_model(name)
+    dof = sc.robot.dof
+    if not seq:
+        for key, default in WINDOW_KEYS.items():
+            if data.get(key) != default:
+                raise ValueError(f"data.{key}={data.get(key)} is not allowed with model={name}: a per-sample model takes "
+                                 f"no windows (data.{key} is for the sequence models: model=gru, tcn or window_mlp)")
+        n_runs = len(fault_subsets(sc.fault, dof)) if multi else dof + 1
+        return DataPlan(False, "samples", n_runs, n_runs)
+    T = data.window
+    if T is None:
+        raise ValueError(f"model={name} is a sequence model: it trains on causal windows (batch, time, features) of "
+                         "motions; give data.window=T (samples per window, e.g. data.window=50)")
+    if data.warmup >= T:
+        raise ValueError(f"data.warmup={data.warmup} is not allowed: must be < data.window={T} (the first warmup samples "
+                         "of each window are left out of the loss)")
+    stride = data.stride if data.stride is not None else max(1, T // 2)
+    hz = sc.sample_hz
+    fresh = hasattr(sc.trajectory, "resample")
+    if data.source == "on_the_fly":
+        B = data.batch_size
+        if B is None or cfg.optim.full_batch:
+            raise ValueError(f"{'optim.full_batch=true' if B is not None else 'data.batch_size=null'} is not allowed with "
+                             f"data.source=on_the_fly for model={name}: give data.batch_size (windows per batch)")
+        if B % data.windows_per_call:
+            raise ValueError(f"data.windows_per_call={data.windows_per_call} is not allowed: must divide "
+                             f"data.batch_size={B}")
+        if B * T > MAX_BATCH_SAMPLES:
+            raise ValueError(f"data.batch_size x data.window = {B} x {T} samples is not allowed: at most "
+                             f"{MAX_BATCH_SAMPLES} samples a batch")
+        if not fresh and (T - 1) / hz > sc.trajectory.duration_s:
+            raise ValueError(f"data.window={T} is not allowed: at freq={hz:g} it spans {(T - 1) / hz:g} s, longer than "
+                             f"the trajectory ({sc.trajectory.duration_s:g} s)")
+    runs = len(fault_subsets(sc.fault, dof)) if multi else dof + 1
+    if fresh:
+        n = data.n_motions if data.n_motions is not None else (MOTIONS_MULTI if multi else MOTIONS)
+        what = "random motions"
+    else:
+        n = data.n_motions if data.n_motions is not None else TIME_BLOCKS
+        what = "time blocks"
+        N = int(round(float(sc.trajectory.duration_s) * hz))
+        if N // n < T:
+            raise ValueError(f"data.window={T} is not allowed with data.n_motions={n} time blocks: the "
+                             f"{type(sc.trajectory).__name__.lower()} motion's {N} samples at freq={hz:g} give blocks "
+                             f"of {N // n}; lower data.window or data.n_motions, raise freq, or use trajectory=random "
+                             "(many motions)")
+    sizes = _split_sizes(n, data.train_fraction, data.val_fraction)
+    if min(sizes) < 1:
+        part = ("train", "validation", "test")[sizes.index(min(sizes))]
+        raise ValueError(f"data.n_motions={n} {what} leave the {part} split none (the split is by "
+                         f"{'motion' if fresh else 'block'}); raise data.n_motions")
+    return DataPlan(True, "motions" if fresh else "time_blocks", (n if fresh else 1) * runs, n, T, stride)
+
+
 @dataclass
 class Learner:
     """What a training config's learner keys describe, built for a scenario: the task, the model

@@ -53,6 +53,13 @@ class DataConfig:
     n_batches: Optional[int] = None  # fixed source: cut each epoch into this many batches (overrides batch_size)
     batches_per_epoch: int = 20  # on_the_fly only
     fresh_motions: bool = False  # on_the_fly with trajectory=random: a new motion per chunk (validation / test: the configured one)
+    # The sequence models only (model=gru, tcn, window_mlp; a per-sample model refuses them): causal windows of motions
+    window: Optional[int] = None  # samples per training window (T); required by a sequence model
+    stride: Optional[int] = None  # fixed: samples between window starts in a motion (null: window // 2, at least 1)
+    warmup: int = 0  # the first warmup samples of every training window are left out of the loss
+    n_motions: Optional[int] = None  # trajectory=random: random motions, each run once per class (null: 20; 10 for fault=multi); one-motion kinds: time blocks (null: 20)
+    windows_per_call: int = 1  # on_the_fly: windows sharing one plant call (must divide batch_size; 1: each window its own)
+    onset_prob: float = 0.0  # the chance a faulty motion's (window's) fault starts at a random sample instead of its start
 
 
 @dataclass
@@ -161,6 +168,12 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "data.batch_size": (lambda v: 1 <= v <= 2 ** 20, "null (full batch) or an integer in 1..2^20"),
     "data.batches_per_epoch": (lambda v: 1 <= v <= 10 ** 6, "an integer in 1..10^6"),
     "data.n_batches": (lambda v: 1 <= v <= 10 ** 6, "null or an integer in 1..10^6"),
+    "data.window": (lambda v: 1 <= v <= 100_000, "null (a per-sample model) or an integer in 1..100000 (samples)"),
+    "data.stride": (lambda v: 1 <= v <= 100_000, "null (window // 2) or an integer in 1..100000 (samples)"),
+    "data.warmup": (lambda v: 0 <= v <= 100_000, "an integer in 0..100000 (samples), < data.window"),
+    "data.n_motions": (lambda v: 1 <= v <= 10 ** 6, "null or an integer in 1..10^6"),
+    "data.windows_per_call": (lambda v: 1 <= v <= 2 ** 20, "an integer in 1..2^20 dividing data.batch_size"),
+    "data.onset_prob": (lambda v: 0 <= v <= 1, "a probability in [0, 1]"),
     "trainer.max_epochs": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
     "trainer.patience": (lambda v: 1 <= v <= 10 ** 9, "an integer in 1..10^9"),
     "trainer.progress": _one_of("auto", "bar", "log", "none"),
@@ -199,7 +212,7 @@ def validate(cfg: DictConfig | dict) -> None:
     """Every check of a composed training config, and one build of every component (robot,
     trajectory, fault, measurement, features, task, model, optimiser, schedule, scaler); the first
     problem raises a one-line ``ValueError`` naming the key."""
-    from ur10fd.config.build import build_learner, build_scenario, check_memory
+    from ur10fd.config.build import build_learner, build_scenario, check_memory, data_plan
     from ur10fd.config.components import build
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
@@ -221,7 +234,8 @@ def validate(cfg: DictConfig | dict) -> None:
         what = f"fault_deg={c.fault_deg}" if c.fault.name == "offset" else f"fault={c.fault.name} ({sc.fault.describe()})"
         raise ValueError(f"{what} is not allowed for training: the fault never moves a joint, so every fault class "
                          "is the healthy motion; give the fault a nonzero size")
-    check_memory(c, sc, sc.robot.dof + 1, "the data set")
+    plan = data_plan(c, sc)
+    check_memory(c, sc, plan.n_runs, "the data set")
     build_learner(c, sc)
     build("scaler", c.scaler)
 

@@ -16,7 +16,9 @@ declared architecture against the stored tensors and the size bounds of
 weight, buffer or scaler bound. Every refusal is a one-line ``ValueError`` naming the file.
 
 :func:`rebuild_model` turns one back into a ready model and scaler for a later experiment;
-:func:`load_diagnoser` into a :class:`Diagnoser` (``diagnose(q_cmd_rad, pose)`` -> posteriors).
+:func:`load_diagnoser` into a :class:`Diagnoser` (``diagnose(q_cmd_rad, pose)`` -> posteriors for
+a per-sample ``fault_class`` model; for a sequence model or another task a mapping of
+``posteriors`` / ``joint_prob`` / ``offset_deg``).
 The scaler's state names its ``kind`` (``minmax``, ``zscore``); a state without one is min-max
 (every checkpoint written before the ``scaler/`` group).
 """
@@ -483,15 +485,22 @@ def check_poses(pose: torch.Tensor, name: str = "pose") -> None:
                          f"(max |R^T R - I| = {float(err[k]):.3g} > {POSE_ORTHONORMAL_TOL})")
 
 
+#: A sequence model refuses a log whose sample rate (1 / the median step of ``t_s``) differs from
+#: the rate it was trained at (the training config's ``freq``) by more than this fraction.
+RATE_TOLERANCE = 0.05
+
+
 @dataclass
 class Diagnoser:
-    """A trained classifier ready to use: ``model`` maps scaled features to logits, ``scaler``
+    """A trained diagnoser ready to use: ``model`` maps scaled features to outputs, ``scaler``
     maps raw features (``feature``) to the model's input. ``config`` is the training config (plain
     dict; the scenario it was trained on) or None for the study's exported network.
 
     :meth:`diagnose` is the call for a user's own motion: commanded joints and measured poses in,
-    posteriors out; the diagnoser computes its own features (the nominal pose of residual
-    features with :attr:`robot`, the trained arm, built on first use)."""
+    the answers out; the diagnoser computes its own features (the nominal pose of residual
+    features with :attr:`robot`, the trained arm, built on first use). ``task`` is the training
+    config's task node (None: ``fault_class``); ``sequence``: a causal sequence model (it runs over
+    the whole motion at once, at the rate ``sample_hz`` it was trained at)."""
 
     model: torch.nn.Module
     scaler: Scaler
@@ -503,6 +512,37 @@ class Diagnoser:
     robot_dof: int = 6
     config_source: Optional[dict] = None  # the training config unresolved (interpolations kept), if recorded
     _robot: Any = field(default=None, repr=False, compare=False)
+    task: Optional[dict] = None  # the training config's task node (None: fault_class)
+    sequence: bool = False  # a causal sequence model: (1, N, F) -> (1, N, C) over the whole motion
+    sample_hz: Optional[float] = None  # the rate a sequence model was trained at (the config's freq)
+    _task: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def task_kind(self):
+        """The :class:`ur10fd.learn.tasks.Task` the model was trained for (built on first use)."""
+        if self._task is None:
+            from ur10fd.learn.tasks import task_from_node
+
+            try:
+                self._task = task_from_node(self.task)
+            except ValueError as exc:
+                raise ValueError(f"{self.source}: {exc}"[:400]) from None
+        return self._task
+
+    @property
+    def task_name(self) -> str:
+        return self.task_kind.name
+
+    @property
+    def returns_posteriors(self) -> bool:
+        """:meth:`diagnose` returns the posteriors tensor (a per-sample ``fault_class`` model, the
+        study's); otherwise a mapping of named results."""
+        return not self.sequence and self.task_name == "fault_class"
+
+    @property
+    def answers(self) -> tuple[str, ...]:
+        """The names :meth:`diagnose` answers under (``posteriors``, ``joint_prob``, ``offset_deg``)."""
+        return tuple(self.task_kind.decode(torch.zeros(1, len(self.class_names), dtype=torch.float64)))
 
     @property
     def dof(self) -> int:
@@ -543,20 +583,67 @@ class Diagnoser:
 
     @torch.no_grad()
     def logits(self, X_raw: torch.Tensor) -> torch.Tensor:
-        """(N, F) raw features (feature units) -> (N, C) logits, in the model's dtype."""
+        """(N, F) raw features (feature units) -> (N, C) logits (the model's outputs), in the
+        model's dtype; a sequence model runs causally over the N samples as one motion."""
         dtype = next(self.model.parameters()).dtype
-        return self.model(self.scaler(X_raw.to(torch.float64)).to(dtype))
+        U = self.scaler(X_raw.to(torch.float64)).to(dtype)
+        if not self.sequence:
+            return self.model(U)
+        if U.shape[0] == 0:
+            return U.new_zeros((0, len(self.class_names)))
+        return self.model(U[None])[0]
+
+    def check_rate(self, t_s: Optional[torch.Tensor]) -> None:
+        """A sequence model's refusal of a log at another rate than it was trained at: the rate
+        ``1 / median(diff(t_s))`` must be within :data:`RATE_TOLERANCE` of ``sample_hz``, and time
+        must increase (one motion, in order). ``t_s`` None: the samples are taken as at the
+        trained rate."""
+        if not self.sequence or t_s is None or t_s.shape[0] < 2 or not self.sample_hz:
+            return
+        dt = t_s[1:] - t_s[:-1]
+        if bool((dt <= 0).any()):
+            k = int((dt <= 0).nonzero()[0]) + 1
+            raise ValueError(f"t_s[{k}] = {float(t_s[k]):.6g} s does not come after t_s[{k - 1}] = "
+                             f"{float(t_s[k - 1]):.6g} s: a sequence model runs over one motion in time order")
+        rate = 1.0 / float(dt.median())
+        if abs(rate / self.sample_hz - 1.0) > RATE_TOLERANCE:
+            raise ValueError(f"t_s is sampled at {rate:.4g} Hz but {self.source} was trained at {self.sample_hz:g} Hz "
+                             f"(a sequence model takes its training rate to within {100 * RATE_TOLERANCE:g} %): "
+                             f"resample the log to {self.sample_hz:g} Hz or train at freq={rate:.4g}")
 
     @torch.no_grad()
-    def diagnose(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
-        """Posteriors of a motion: ``q_cmd_rad`` (N, dof) commanded joints in rad, ``pose`` (N, 4, 4)
+    def outputs(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """The model's raw outputs (N, C) float64 of a motion (logits, offsets: what the task's
+        scores take), with every check of :meth:`diagnose`."""
+        X, t = self._features(q_cmd_rad, pose, t_s)
+        self.check_rate(t)
+        return self.logits(X).to(torch.float64)
+
+    @torch.no_grad()
+    def diagnose(self, q_cmd_rad, pose, t_s=None):
+        """The diagnosis of a motion: ``q_cmd_rad`` (N, dof) commanded joints in rad, ``pose`` (N, 4, 4)
         measured end-effector poses in metres in the robot's base frame (NumPy or torch, float32
-        or float64) -> (N, dof + 1) float64 tensor, column 0 no fault, column j joint j faulty.
+        or float64), ``t_s`` (N,) sample times in s (optional).
+
+        A per-sample ``fault_class`` model (the study's) returns the posteriors, a (N, dof + 1)
+        float64 tensor, column 0 no fault, column j joint j faulty. Any other model returns a
+        dict of float64 tensors under fixed names, those its task answers (:attr:`answers`):
+        ``posteriors`` (N, dof + 1), ``joint_prob`` (N, dof: each joint's probability of being
+        faulty), ``offset_deg`` (N, dof: true minus commanded angle, a lagging joint reads
+        negative). A sequence model runs causally over the N samples as one motion (the answer at
+        k sees samples 0..k) and checks ``t_s``'s rate against the rate it was trained at
+        (:meth:`check_rate`; without ``t_s`` the samples are taken as at that rate).
 
         The features are computed here, in float64 (a pose-only model does not use ``q_cmd_rad``
-        beyond its checks); ``t_s`` (N,) sample times in s is optional and checked, and no shipped
-        feature kind uses it. Wrong types, shapes, non-finite values or a pose that is no rigid
+        beyond its checks). Wrong types, shapes, non-finite values or a pose that is no rigid
         transform are refused with a one-line ``ValueError``."""
+        if self.returns_posteriors:
+            X, _ = self._features(q_cmd_rad, pose, t_s)
+            return torch.softmax(self.logits(X).to(torch.float64), dim=-1)
+        return {k: v.to(torch.float64) for k, v in self.task_kind.decode(self.outputs(q_cmd_rad, pose, t_s)).items()}
+
+    def _features(self, q_cmd_rad, pose, t_s) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
+        """The raw features (N, F) float64 of checked inputs, and ``t_s`` as float64 (or None)."""
         dof = self.dof
         q = _as_input(q_cmd_rad, "q_cmd_rad")
         P = _as_input(pose, "pose")
@@ -566,6 +653,7 @@ class Diagnoser:
             raise ValueError(f"pose must have shape (N, 4, 4), got {tuple(P.shape)}")
         if P.shape[0] != q.shape[0]:
             raise ValueError(f"pose has {P.shape[0]} samples but q_cmd_rad {q.shape[0]}; give one pose per command")
+        t = None
         if t_s is not None:
             t = _as_input(t_s, "t_s")
             if t.shape != (q.shape[0],):
@@ -576,8 +664,7 @@ class Diagnoser:
             _check_finite(P, "pose")
         check_poses(P)
         feats = self.features
-        X = feats.compute(q, P, self.robot if feats.needs_nominal else None)
-        return torch.softmax(self.logits(X).to(torch.float64), dim=-1)
+        return feats.compute(q, P, self.robot if feats.needs_nominal else None), t
 
 
 def resolve_checkpoint(name_or_path: str | Path, key: str = "checkpoint") -> Path:
@@ -623,8 +710,30 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
         raise ValueError(f"{where}: features={feature!r} is not a feature kind of this ur10fd: must be one of "
                          f"{', '.join(FEATURES.names())}"[:300])
     dof = checkpoint_dof(ckpt, where)
-    return Diagnoser(model, scaler, feature, list(ckpt["class_names"]), ckpt["config"], str(path), "checkpoint",
-                     dof, ckpt.get("config_unresolved"))
+    config = ckpt["config"]
+    from ur10fd.learn.tasks import task_from_node
+
+    node = config.get("task")
+    try:
+        task = task_from_node(node)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}"[:400]) from None
+    if task.n_outputs(dof) != spec_outputs(ckpt):
+        raise ValueError(f"{where}: task={task.name} has {task.n_outputs(dof)} outputs for {dof} joints but the model "
+                         f"has {spec_outputs(ckpt)}")
+    sequence = bool(getattr(model, "sequence", False))
+    hz = config.get("freq")
+    if sequence and not (isinstance(hz, (int, float)) and not isinstance(hz, bool) and math.isfinite(hz) and hz > 0):
+        raise ValueError(f"{where}: a sequence model needs its training rate: config freq must be a number > 0, "
+                         f"got {hz!r}"[:300])
+    return Diagnoser(model, scaler, feature, list(ckpt["class_names"]), config, str(path), "checkpoint",
+                     dof, ckpt.get("config_unresolved"), task={"name": node} if isinstance(node, str) else node,
+                     sequence=sequence, sample_hz=float(hz) if sequence else None, _task=task)
+
+
+def spec_outputs(ckpt: dict) -> int:
+    """The stored model's number of outputs (``model.n_classes``)."""
+    return int(ckpt["model"]["n_classes"])
 
 
 def feature_name(config: Optional[dict]):

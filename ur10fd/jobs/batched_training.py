@@ -58,6 +58,10 @@ def why_not(cfg: DictConfig) -> Optional[str]:
         return f"optim={cfg.optim.name} (batched: {', '.join(OPTIMISERS)})"
     if cfg.task.name != "fault_class":
         return f"task={cfg.task.name} (batched: fault_class)"
+    from ur10fd.config.build import is_sequence_model
+
+    if is_sequence_model(cfg.model.name):
+        return f"model={cfg.model.name} is a sequence model (batched: FeedForward models)"
     if cfg.model.get("hidden") is None or float(cfg.model.get("dropout", 0.0) or 0.0) > 0:
         return f"model={cfg.model.name} is not a FeedForward without dropout"
     return None

@@ -1,10 +1,18 @@
-"""The evaluate job: a saved model (or the study's exported network) scored on any scenario, no retraining."""
+"""The evaluate job: a saved model (or the study's exported network) scored on any scenario, no retraining.
+
+Any checkpoint's task is scored with that task's scores (:meth:`ur10fd.learn.tasks.Task.scores`
+on the model's outputs, the targets ``task.targets_from`` the plant's samples). A sequence model
+is run over each whole run of a motion (every class, or with ``fault=multi`` every faulty-joint
+subset, one plant call each), causally from its first sample, and every sample is scored;
+``split=test`` is its training run's held-out motions (or time blocks). ``window=`` (summing a
+per-sample classifier's posteriors) is the per-sample ``fault_class`` models' only."""
 
 from __future__ import annotations
 
 import dataclasses
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Sequence
 
 import torch
@@ -20,7 +28,7 @@ from ur10fd.io import plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.jobs.training import _per_class_auc
 from ur10fd.learn import windows
-from ur10fd.learn.data import stratified_split
+from ur10fd.learn.data import plant_samples, run_masks, stratified_split
 from ur10fd.learn.metrics import roc_curves
 from ur10fd.sim.faults import class_masks
 from ur10fd.sim.testsets import make_test_set
@@ -66,7 +74,8 @@ def check_servable(diag, scen: DictConfig, robot, features: bool = True) -> None
     name = scen.features.name
     if features and name != diag.feature:
         raise ValueError(f"features={name} cannot be served: {diag.source} was trained on features={diag.feature}")
-    if robot.dof + 1 != len(diag.class_names) or robot.dof != diag.robot_dof:
+    outputs = diag.task_kind.n_outputs(robot.dof) if hasattr(diag, "task_kind") else robot.dof + 1
+    if outputs != len(diag.class_names) or robot.dof != diag.robot_dof:
         raise ValueError(f"robot={scen.robot.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
     trained = build_robot(upgrade_config(diag.config)["robot"] if diag.config else {"urdf": "ur10"})
     # the same arm: the same joints and the same poses at a spread of configurations
@@ -109,6 +118,10 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     if cfg.test_set is not None and any(k.split(".")[0] == "trajectory" for k in typed):
         raise ValueError(f"trajectory= is not allowed with test_set={cfg.test_set}: the test set brings its own "
                          "motions (drop trajectory.*, or drop test_set= to score that trajectory)")
+    plain = baseline or diag.returns_posteriors  # a per-sample classifier's posteriors (the study's)
+    if not plain and cfg.window != 1:
+        raise ValueError(f"window={cfg.window} is not allowed for {diag.source}: {_what(diag)}; window= sums a "
+                         "per-sample fault_class model's posteriors over time (drop window=)")
     scen = scenario_config(cfg, diag, overrides)
     check_keys(scen)
     sc = build_scenario(scen)
@@ -117,6 +130,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         diag = build_baseline(cfg.checkpoint, scen, robot, cfg.window)
     else:
         check_servable(diag, scen, robot)
+        if diag.sequence and float(scen.freq) != diag.sample_hz:
+            diag.check_rate(torch.arange(3, dtype=torch.float64) / float(scen.freq))  # one line, before any work
     motions = [sc.trajectory] if cfg.test_set is None else make_test_set(cfg.test_set, robot, cfg.test_motions,
                                                                         cfg.test_seed)
     for m in motions:
@@ -125,7 +140,16 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
             raise ValueError(f"onset_s={scen.onset_s:g} is not allowed: a motion of test_set={cfg.test_set} lasts "
                              f"{m.duration_s:g} s; the fault would never act")
     task = build("task", scen.task)
-    if cfg.split == "test":
+    n_motions = len(motions)
+    if cfg.split == "test" and not plain and diag.sequence:
+        logits, Y, n_motions = _sequence_test_split(diag, scen, sc, task)
+    elif cfg.split == "test" and not plain:
+        # the training run's data set (ur10fd.learn.data.plant_dataset: every subset for fault=multi) and its test split
+        s, y = plant_samples(sc.plant(), sc.trajectory, sc.sample_hz, seed=int(scen.seed))
+        _, _, idx = stratified_split(y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
+        logits = diag.outputs(s.q_cmd_rad[idx], s.pose[idx], s.t_s[idx])
+        Y = task.targets_from(SimpleNamespace(mask=s.mask[idx], offset_deg=s.offset_deg[idx]))
+    elif cfg.split == "test":
         # the training run's data set (ur10fd.learn.data.plant_dataset) and its test split
         s = sc.plant().along(sc.trajectory, sc.sample_hz, class_masks(robot.dof),
                              torch.Generator().manual_seed(int(scen.seed)))
@@ -142,13 +166,16 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     check_finite_logits(logits, diag.source)
     m = task.scores(logits, Y)
     names = task.output_names(robot.dof)
+    classifier = task.name == "fault_class"
     result = {
         "status": "completed",
         "checkpoint": diag.source,
         "checkpoint_kind": diag.kind,
+        "task": task.name,
+        "sequence": bool(getattr(diag, "sequence", False)),
         "split": cfg.split,
         "test_set": cfg.test_set,
-        "n_motions": len(motions),
+        "n_motions": n_motions,
         "window": cfg.window,
         "scenario": {"freq": scen.freq, "fault_deg": scen.fault_deg,
                      "amplitude_deg": scen.disturbance.amplitude_deg, "disturbance_hz": scen.disturbance.freq_hz,
@@ -157,16 +184,17 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
                      "features": sc.features.name, "fault_text": sc.fault.describe(),
                      "measurement_text": sc.measurement.describe()},
         "metrics": m,
-        "per_class_recall": dict(zip(names, m["per_class_recall"])),
+        **task.named_scores(m, robot.dof),
         "class_names": names,
-        **({} if cfg.split == "test" or Y.ndim != 1 else {"by_conditioning": by_conditioning(robot, Q, logits, Y)}),
+        **({} if cfg.split == "test" or Y.ndim != 1 or not classifier
+           else {"by_conditioning": by_conditioning(robot, Q, logits, Y)}),
         "trained_on": None if getattr(diag, "config", None) is None else {k: diag.config.get(k) for k in
                                                         ("freq", "fault_deg", "disturbance", "seed", "tag")},
         "config": to_plain(cfg),
         "output_dir": str(out_dir),
         "ur10fd_version": __version__,
     }
-    if cfg.figures:
+    if cfg.figures and classifier:  # the confusion matrix and ROC curves are a classifier's
         fpr, tpr = roc_curves(logits, Y)
         plots.save(plots.confusion_figure(m["confusion_matrix"], names, "Confusion matrix"), out_dir / "figures" / "confusion_matrix.png")
         plots.save(plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr)), out_dir / "figures" / "roc.png")
@@ -175,13 +203,36 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     return result
 
 
+def _what(diag) -> str:
+    return (f"a sequence model ({diag.config['model']['name']})" if diag.sequence
+            else f"a task={diag.task_name} model")
+
+
+def _sequence_test_split(diag, scen: DictConfig, sc, task) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """A sequence checkpoint's own held-out test motions (rebuilt from its training config:
+    :func:`ur10fd.jobs.training.sequence_motions`), each run whole: (outputs, targets, motions)."""
+    from ur10fd.jobs.training import sequence_motions
+
+    ms, (_, _, te) = sequence_motions(scen, sc)
+    targets = ms.targets(task)
+    outs = [diag.logits(ms.X[m]).to(torch.float64) for m in te.tolist()]
+    return torch.cat(outs), torch.cat([targets[m] for m in te.tolist()]), int(len(torch.unique(ms.group[te])))
+
+
 def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int, task,
                   native_window: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
     """Every class over every motion through the plant, one plant call and one diagnosis per
     (motion, class) run (a fault drawn ``per: motion`` holds for the run; a window never spans two): (log-posteriors (M, C) of the rows with a full window,
     targets (M,)). The plant's randomness is seeded by ``seed`` and the motion's index.
     ``native_window``: the diagnoser windows itself (a baseline built with ``window``); otherwise
-    its per-sample log-posteriors are summed over the window (:mod:`ur10fd.learn.windows`)."""
+    its per-sample log-posteriors are summed over the window (:mod:`ur10fd.learn.windows`).
+
+    A model that is no per-sample classifier (a sequence model, another task): its raw outputs
+    over each whole run (a sequence model causally from the run's first sample) and the task's
+    targets (``targets_from`` the samples: masks and offsets), every sample; with a multi-joint
+    fault kind the runs are every faulty-joint subset it can draw (:func:`ur10fd.learn.data.run_masks`)."""
+    if not (getattr(diag, "returns_posteriors", True)):
+        return _score_outputs(diag, plant, motions, sample_hz, seed, task)
     masks = class_masks(plant.dof)
     out, targets, q_kept = [], [], []
     for i, motion in enumerate(motions):
@@ -195,6 +246,19 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
             out.append(logp[keep])
             targets.append(task.targets(s.mask[keep]))
             q_kept.append(s.q_cmd_rad[keep])
+    return torch.cat(out), torch.cat(targets), torch.cat(q_kept)
+
+
+def _score_outputs(diag, plant, motions, sample_hz: float, seed: int, task):
+    masks = run_masks(plant)
+    out, targets, q_kept = [], [], []
+    for i, motion in enumerate(motions):
+        g = torch.Generator().manual_seed(seed * 1_000_003 + i)
+        for c in range(masks.shape[0]):
+            s = plant.along(motion, sample_hz, masks[c:c + 1], g)
+            out.append(diag.outputs(s.q_cmd_rad, s.pose, s.t_s))
+            targets.append(task.targets_from(s))
+            q_kept.append(s.q_cmd_rad)
     return torch.cat(out), torch.cat(targets), torch.cat(q_kept)
 
 

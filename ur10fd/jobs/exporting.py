@@ -34,6 +34,10 @@ def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: 
     model's name) in ``out_dir``, checked against it on :func:`check_set` unless ``check=False``;
     returns the content of ``export.json``."""
     diagnoser = load_diagnoser(checkpoint)
+    if not diagnoser.returns_posteriors:
+        kind = "a sequence model" if diagnoser.sequence else f"a task={diagnoser.task_name} model"
+        raise ValueError(f"checkpoint={str(checkpoint)!r} is {kind}: export writes per-sample fault_class models "
+                         "(a sequence model: ur10fd.learn.sequence.script / export_onnx)")
     return write_export(diagnoser, out_dir, opset, str(checkpoint), check_set(diagnoser) if check else None)
 
 

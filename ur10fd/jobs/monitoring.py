@@ -66,6 +66,10 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
         diag = BaselineSample(diagnoser, robot)
     else:
         diagnoser = load_diagnoser(cfg.checkpoint)
+        if not diagnoser.returns_posteriors:
+            kind = "a sequence model" if diagnoser.sequence else f"a task={diagnoser.task_name} model"
+            raise ValueError(f"checkpoint={cfg.checkpoint!r} is {kind}: the monitor runs per-sample fault_class models "
+                             "(use diagnose() or python -m ur10fd.evaluate for it)")
         if robot.dof != diagnoser.robot_dof:
             raise ValueError(f"robot.urdf={cfg.robot.urdf!r} has {robot.dof} joints but checkpoint {cfg.checkpoint!r} was "
                              f"trained for {diagnoser.robot_dof}")

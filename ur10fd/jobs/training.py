@@ -5,6 +5,27 @@
 weights, and writes ``metrics.json``, ``checkpoints/{best,last}.pt``, TensorBoard events and PNG
 figures under ``out_dir``.
 
+Every task trains (``task=``): the targets are ``task.targets_from(samples)`` (the faulty-joint
+masks and each joint's offset in deg), ``metrics.json`` holds the task's scores (and its named
+per-class / per-joint entries: ``per_class_recall`` for a classifier, ``per_joint_f1``,
+``per_joint_mae_deg``), the confusion matrix, ROC and PR curves are the classifier's only (the
+curves figure and the TensorBoard scalars name the task's loss and headline). With
+``fault=multi`` the fixed data set is every faulty-joint subset the fault can draw along the
+whole motion (:func:`ur10fd.learn.data.plant_samples`), split stratified by subset.
+
+A sequence model (``model=gru``, ``tcn``, ``window_mlp``; :func:`ur10fd.config.build.data_plan`)
+trains on causal windows ``(B, data.window, F)`` of motions split *by motion*: with a trajectory
+kind that makes new motions (``trajectory=random``) ``data.n_motions`` random motions (default 20
+for single faults, 10 for ``fault=multi``), each run once per class (per faulty-joint subset for
+``fault=multi``), so a motion's own joint angles tell no class from another; with a one-motion
+kind the motion runs once per class (subset) and is cut into ``data.n_motions`` time blocks
+(default 20). The split is by motion (block): every run of a held-out motion is held out.
+``data.source=fixed`` serves every window ``data.stride`` apart of the train motions
+(:class:`~ur10fd.learn.sequences.FixedWindows`), ``on_the_fly`` fresh windows
+(:class:`~ur10fd.learn.sequences.OnTheFlyWindows`). The loss flattens time into the batch
+(``data.warmup`` first samples of a window left out); validation and test score every sample of
+the held-out motions, each run whole (causal, from its first sample).
+
 Under :func:`ur10fd.jobs.entry.run_job` (``python -m ur10fd.train``) SIGTERM / SIGINT stop the job:
 during data generation at once (nothing is written yet), from then on at the next epoch boundary,
 with ``last.pt`` written there (an exact resume point) and :class:`~ur10fd.jobs.entry.Interrupted`
@@ -26,11 +47,13 @@ from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import __version__
 from ur10fd.config.build import (
+    DataPlan,
     Scenario,
     absolute_paths,
     as_config,
     build_learner,
     build_scenario,
+    data_plan,
     sync_fault_knobs,
     upgrade_config,
 )
@@ -46,10 +69,22 @@ from ur10fd.learn.data import (
     OnTheFlyBatches,
     fit_draw,
     plant_dataset,
+    run_masks,
     stratified_split,
 )
 from ur10fd.learn.metrics import posteriors, roc_curves
 from ur10fd.learn.normalisation import Scaler, scaler_from_state, scaler_kind
+from ur10fd.learn.sequences import (
+    FixedWindows,
+    MotionSet,
+    OnTheFlyWindows,
+    group_parts,
+    plant_runs,
+    stack_motions,
+    time_blocks,
+    window_count,
+)
+from ur10fd.learn.tasks import TASKS, headline_objective
 from ur10fd.learn.trainer import Progress, Trainer
 
 log = logging.getLogger("ur10fd.train")
@@ -114,6 +149,32 @@ class TrainingJob:
     tb: TensorBoardRun
     saver: "_Checkpoints"
     trainer: Trainer
+    seq: Optional["SequenceData"] = None  # a sequence model's motions (U, Y are None then; parts index motions)
+
+
+@dataclass
+class SequenceData:
+    """A sequence model's data: the motions (raw features, masks, offsets ...), the train /
+    validation / test motion indices, how they were split (``plan.split``: ``motions`` or
+    ``time_blocks``), and once the scaler and the task are known each motion's scaled features
+    (float32) and per-sample targets."""
+
+    plan: DataPlan
+    motions: MotionSet
+    parts: tuple
+    X: Optional[list] = None
+    Y: Optional[list] = None
+
+    def prepared(self, scaler: Scaler, task) -> "SequenceData":
+        self.X, self.Y = self.motions.scaled(scaler), self.motions.targets(task)
+        return self
+
+    def stacked(self, part: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The motions of ``parts[part]`` as one batch, run whole: X (M, N, F), Y (M, N, ...), valid (M, N)."""
+        return stack_motions(self.X, self.Y, self.parts[part].tolist())
+
+    def n_samples(self, part: int) -> int:
+        return sum(self.motions.lengths[m] for m in self.parts[part].tolist())
 
 
 def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
@@ -155,36 +216,95 @@ def prepare(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = (), stop=
     dtype = getattr(torch, cfg.trainer.dtype)
 
     sc = build_scenario(cfg)
-    ds, (tr, va, te) = _split_data(cfg, sc)
-    feats = sc.features
-    names = feats.feature_names(sc.robot.dof)
-    scaler = scaler_from_state(ckpt["scaler"]) if ckpt else _fit_scaler(cfg, sc, ds, tr, names)
-    U = scaler(ds.X).to(dtype)
-    learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
-    if dtype != torch.float32:
-        learner.model.to(dtype)  # in place: the optimiser keeps its parameters
-    Y = learner.task.targets(ds.mask)
-    source = _batch_source(cfg, sc, scaler, U[tr], Y[tr], learner)
+    plan = data_plan(cfg, sc)
+    names = sc.features.feature_names(sc.robot.dof)
+    seq, U, Y, val_mask = None, None, None, None
+    if not plan.sequence:
+        ds, (tr, va, te) = _split_data(cfg, sc)
+        scaler = scaler_from_state(ckpt["scaler"]) if ckpt else _fit_scaler(cfg, sc, ds, tr, names)
+        U = scaler(ds.X).to(dtype)
+        learner = build_learner(cfg, sc)  # the model first: its initialisation follows torch.manual_seed(cfg.seed)
+        if dtype != torch.float32:
+            learner.model.to(dtype)  # in place: the optimiser keeps its parameters
+        Y = learner.task.targets_from(ds)  # fault_class: the class labels of ds.mask
+        source = _batch_source(cfg, sc, scaler, U[tr], Y[tr], learner)
+        X_val, Y_val = U[va], Y[va]
+    else:
+        motions, (tr, va, te) = sequence_motions(cfg, sc, plan)
+        seq = SequenceData(plan, motions, (tr, va, te))
+        if ckpt:
+            scaler = scaler_from_state(ckpt["scaler"])
+        else:
+            scaler = build("scaler", cfg.scaler, feature_names=tuple(names)).fit(motions.rows(tr.tolist()))
+        learner = build_learner(cfg, sc)
+        if dtype != torch.float32:
+            learner.model.to(dtype)
+        seq.prepared(scaler, learner.task)
+        source = _window_source(cfg, sc, plan, scaler, seq, learner)
+        X_val, Y_val, val_mask = seq.stacked(1)
     if stop is not None and held is not None:
         held.enter_context(stop.deferred())
     tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
     saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
 
+    task = learner.task
+
     def on_epoch(record: dict) -> None:
-        tb.epoch(record)
+        _tb_epoch(tb, record, task)
         if record["epoch"] % cfg.trainer.checkpoint_every == 0:
             saver.save("last")
 
-    progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every)
-    trainer = Trainer(learner.model, learner.optimizer, source, U[va], Y[va], cfg.trainer.max_epochs,
+    progress = Progress(cfg.trainer.max_epochs, cfg.trainer.progress, cfg.trainer.log_every,
+                        **({} if task.name == "fault_class" else
+                           {"headline": f"val_{task.headline_key}", "percent": task.headline_percent}))
+    trainer = Trainer(learner.model, learner.optimizer, source, X_val, Y_val, cfg.trainer.max_epochs,
                       cfg.trainer.patience, on_epoch=on_epoch, progress=progress, scheduler=learner.scheduler,
                       loss_scale=1.0 / learner.n_outputs if cfg.optim.perf == "element" else 1.0,
-                      task=learner.task, should_stop=None if stop is None else stop.requested,
-                      select=cfg.trainer.select)
+                      task=task, should_stop=None if stop is None else stop.requested,
+                      select=cfg.trainer.select, sequence=plan.sequence, warmup=cfg.data.warmup, val_mask=val_mask)
     saver.trainer = trainer
     if ckpt is not None:
         _restore(ckpt, cfg, learner, trainer, source)
-    return TrainingJob(cfg, out_dir, ckpt, t0, sc, (tr, va, te), U, Y, learner, source, tb, saver, trainer)
+    return TrainingJob(cfg, out_dir, ckpt, t0, sc, (tr, va, te), U, Y, learner, source, tb, saver, trainer, seq)
+
+
+def sequence_motions(cfg: DictConfig, sc: Scenario, plan: Optional[DataPlan] = None) -> tuple[MotionSet, tuple]:
+    """A sequence model's motions and their train / validation / test split (motion indices),
+    deterministic from the config (one generator seeded with ``seed``): ``data.n_motions`` random
+    motions, each run once per class (``fault=multi``: per faulty-joint subset), or the one motion
+    run once per class cut into ``data.n_motions`` time blocks; split by motion (block), every run
+    of it in the same part (see the module's docstring)."""
+    plan = plan or data_plan(cfg, sc)
+    plant, d = sc.plant(), cfg.data
+    masks = run_masks(plant)
+    if plan.split == "motions":
+        ms = plant_runs(plant, sc.trajectory, sc.sample_hz, plan.n_motions, masks, sc.features.name, seed=cfg.seed,
+                        onset_prob=d.onset_prob, fresh_motions=True)
+    else:
+        runs = plant_runs(plant, sc.trajectory, sc.sample_hz, 1, masks, sc.features.name, seed=cfg.seed,
+                          onset_prob=d.onset_prob, fresh_motions=False)
+        ms = time_blocks(runs, plan.n_motions)
+    return ms, group_parts(ms.group, d.train_fraction, d.val_fraction, seed=cfg.seed)
+
+
+def _window_source(cfg: DictConfig, sc: Scenario, plan: DataPlan, scaler: Scaler, seq: SequenceData, learner):
+    """A sequence model's batches: every window of the train motions (fixed), or fresh windows."""
+    d = cfg.data
+    if d.source == "on_the_fly":
+        return OnTheFlyWindows(sc.plant(torch.float32), sc.trajectory, scaler, sc.features.name, plan.window,
+                               sc.sample_hz, d.batch_size, d.batches_per_epoch, seed=cfg.seed + 1, task=learner.task,
+                               onset_prob=d.onset_prob, fresh_motions=True if d.fresh_motions else None,
+                               windows_per_call=d.windows_per_call)
+    tr = seq.parts[0].tolist()
+    n_windows = window_count([seq.motions.lengths[m] for m in tr], plan.window, plan.stride)
+    if n_windows == 0:
+        raise ValueError(f"data.window={plan.window} is longer than every training motion (the longest has "
+                         f"{max(seq.motions.lengths[m] for m in tr)} samples): lower data.window")
+    batch_size = None if cfg.optim.full_batch else d.batch_size
+    if d.n_batches and not cfg.optim.full_batch:
+        batch_size = math.ceil(n_windows / d.n_batches)
+    return FixedWindows(seq.X, seq.Y, learner.n_outputs, plan.window, plan.stride, batch_size=batch_size,
+                        seed=cfg.seed + 1, motions=tr)
 
 
 def interrupted(job: TrainingJob, exc: "Interrupted") -> "Interrupted":
@@ -201,33 +321,76 @@ def finish(job: TrainingJob) -> dict:
     """After the fit (best weights restored, ``best.pt`` written): validation and test once,
     ``metrics.json``, the figures and TensorBoard's summary; returns the metrics."""
     cfg, learner, trainer, saver, sc = job.cfg, job.learner, job.trainer, job.saver, job.sc
-    U, Y, (tr, va, te) = job.U, job.Y, job.parts
+    tr, va, te = job.parts
+    task, dof = learner.task, sc.robot.dof
     learner.model.eval()
     with torch.no_grad():
-        logits_va, logits_te = learner.model(U[va]), learner.model(U[te])
-    names = learner.task.output_names(sc.robot.dof)
-    m_val, m_test = learner.task.scores(logits_va, Y[va]), learner.task.scores(logits_te, Y[te])
+        (logits_va, y_va), (logits_te, y_te) = _outputs(job, 1), _outputs(job, 2)
+    names = task.output_names(dof)
+    m_val, m_test = task.scores(logits_va, y_va), task.scores(logits_te, y_te)
+    if job.seq is None:
+        sizes = {"n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te))}
+    else:
+        sizes = {"n_train": job.seq.n_samples(0), "n_val": int(len(y_va)), "n_test": int(len(y_te)),
+                 "sequence": _sequence_summary(job)}
     result = {
         "status": "completed", "val": m_val, "test": m_test,
-        "per_class_recall": dict(zip(names, m_test["per_class_recall"])),
+        **task.named_scores(m_test, dof),
         "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
         "wall_time_s": time.perf_counter() - job.t0,
-        "n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te)),
+        **sizes,
         "class_names": names, "feature_names": list(saver.static["feature_names"]), "config": saver.plain_cfg,
         "output_dir": str(job.out_dir), "ur10fd_version": __version__,
     }
-    _figures_and_tensorboard(cfg, job.tb, trainer, logits_te, Y[te], m_val, m_test, names, job.out_dir)
+    _figures_and_tensorboard(cfg, job.tb, trainer, logits_te, y_te, m_val, m_test, names, job.out_dir, task)
     result["wall_time_s"] = time.perf_counter() - job.t0
     write_json(job.out_dir / "metrics.json", result)
     return result
 
 
+def _outputs(job: TrainingJob, part: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The model's outputs (samples, C) and the targets of the validation (1) or test (2) part:
+    its rows, or every sample of its motions, each run whole."""
+    model = job.learner.model
+    if job.seq is None:
+        idx = job.parts[part]
+        return model(job.U[idx]), job.Y[idx]
+    X, Y, valid = job.seq.stacked(part)
+    return model(X.to(job.trainer.X_val.dtype))[valid], Y[valid]
+
+
+def _sequence_summary(job: TrainingJob) -> dict:
+    seq, d = job.seq, job.cfg.data
+    group = seq.motions.group
+    out = {"window": seq.plan.window, "split": seq.plan.split, "warmup": int(d.warmup),
+           "n_motions": {p: int(len(torch.unique(group[i]))) for p, i in zip(("train", "val", "test"), seq.parts)},
+           "n_runs": {p: int(len(i)) for p, i in zip(("train", "val", "test"), seq.parts)},
+           "motion_samples": {"min": min(seq.motions.lengths), "max": max(seq.motions.lengths)},
+           "sample_hz": float(job.sc.sample_hz)}
+    if isinstance(job.source, FixedWindows):
+        out |= {"stride": seq.plan.stride, "n_windows_train": job.source.n_windows}
+    else:
+        out |= {"windows_per_epoch": len(job.source) * job.source.batch_size,
+                "windows_per_call": job.source.windows_per_call}
+    return out
+
+
 def closing_line(result: dict, out_dir: Path) -> str:
     """The one line a finished training job prints."""
-    t = result["test"]
-    return (f"test accuracy {100 * t['accuracy']:.2f} %, macro AUC {100 * t['auroc']:.2f} %, "
-            f"cross-entropy {t['cross_entropy']:.4f} ({result['epochs_run']} epochs, best {result['best_epoch']}, "
-            f"{result['wall_time_s']:.1f} s) -> {out_dir}")
+    return (f"{_task_class(result).summary(result['test'])} ({result['epochs_run']} epochs, best "
+            f"{result['best_epoch']}, {result['wall_time_s']:.1f} s) -> {out_dir}")
+
+
+def objective(result: dict) -> float:
+    """A finished job's sweep objective (to maximise): the task's validation headline, never the
+    test's (validation accuracy for ``fault_class``, exact match for the multi-label tasks,
+    minus the offset MAE for ``fault_size``)."""
+    return headline_objective(_task_class(result).name, result["val"])
+
+
+def _task_class(result: dict):
+    node = (result.get("config") or {}).get("task") or "fault_class"
+    return TASKS.get(node.get("name", "fault_class") if isinstance(node, dict) else node)
 
 
 def _split_data(cfg: DictConfig, sc) -> tuple:
@@ -353,7 +516,38 @@ def _fit(trainer: Trainer, saver: _Checkpoints, tb: TensorBoardRun) -> None:
     saver.save("best")
 
 
-def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, names, out_dir: Path) -> None:
+def _tb_epoch(tb: TensorBoardRun, record: dict, task) -> None:
+    """One epoch's scalars: the classifier's as ever; another task's headline under its own name."""
+    if task.name == "fault_class":
+        tb.epoch(record)
+    elif tb.writer is not None:
+        step = int(record["epoch"])
+        tb.writer.add_scalar("loss/train", record["train_loss"], step)
+        tb.writer.add_scalar("loss/val", record["val_loss"], step)
+        tb.writer.add_scalar(f"{task.headline_key}/val", record["val_accuracy"], step)
+        tb.writer.add_scalar("lr", record["lr"], step)
+
+
+def _curves(history, task):
+    """The loss and headline curves, labelled for the task (the classifier's figure as ever)."""
+    fig = plots.curves_figure(history)
+    if task.name != "fault_class":
+        a1, a2 = fig.axes[:2]
+        a1.set_ylabel(task.loss_label)
+        a2.clear()
+        scale = 100.0 if task.headline_percent else 1.0
+        a2.plot([h["epoch"] for h in history], [scale * h["val_accuracy"] for h in history], label="validation")
+        a2.set_xlabel("epoch")
+        a2.set_ylabel(task.headline_label)
+        a2.legend()
+    return fig
+
+
+def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, names, out_dir: Path,
+                             task=None) -> None:
+    if task is not None and task.name != "fault_class":
+        _task_figures(cfg, tb, trainer, m_val, m_test, out_dir, task)
+        return
     if cfg.trainer.figures or cfg.trainer.tensorboard:
         fpr, tpr = roc_curves(logits_te, Y_te)
         figs = {"confusion_matrix": plots.confusion_figure(m_test["confusion_matrix"], names, "Test confusion matrix"),
@@ -369,6 +563,21 @@ def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, n
     tb.hparams(_hparams(cfg), {f"hparam/test_{k}": float(m_test[k]) for k in
                                ("accuracy", "precision", "recall", "auroc", "cross_entropy")}
                | {"hparam/val_accuracy": float(m_val["accuracy"])})
+    tb.close()
+
+
+def _task_figures(cfg, tb, trainer, m_val, m_test, out_dir: Path, task) -> None:
+    """A task other than the classifier: the curves figure (no confusion matrix, ROC or PR
+    curves: they are the classifier's), the hparams entry with the task's scalar scores."""
+    if cfg.trainer.figures or cfg.trainer.tensorboard:
+        fig = _curves(trainer.history, task)
+        tb.figure("figures/curves", fig, trainer.epoch)
+        if cfg.trainer.figures:
+            plots.save(fig, out_dir / "figures" / "curves.png")
+        else:
+            plots.plt.close(fig)
+    metrics = {f"hparam/test_{k}": float(m_test[k]) for k in task.summary_keys if k in m_test}
+    tb.hparams(_hparams(cfg), metrics | {f"hparam/val_{task.headline_key}": float(m_val[task.headline_key])})
     tb.close()
 
 

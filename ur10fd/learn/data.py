@@ -18,10 +18,10 @@ import torch
 from ur10fd import _checks
 from ur10fd.learn.features import get_features
 from ur10fd.learn.normalisation import Scaler
-from ur10fd.sim.faults import Fault, Offset, class_masks
+from ur10fd.sim.faults import Fault, Offset, class_masks, subset_masks
 from ur10fd.sim.kinematics import Robot, load_robot
 from ur10fd.sim.measurement import Measurement
-from ur10fd.sim.plant import Plant
+from ur10fd.sim.plant import Plant, PlantSamples
 from ur10fd.sim.trajectory import Trajectory, make_trajectory, matlab_round
 
 _DEFAULT_ROBOT: Optional[Robot] = None
@@ -44,7 +44,10 @@ class DataSet:
     """Raw (unscaled) features with labels. X: (M, F) float64 in feature units; y: (M,) int64
     scenario class (0 = no fault, j = joint j; what the split stratifies on); mask: (M, dof) bool
     faulty joints (what a task turns into its targets); t_s: (M,) sample time; q_cmd_rad:
-    (M, dof) commanded joints (for residual features and model-based baselines)."""
+    (M, dof) commanded joints (for residual features and model-based baselines); offset_deg:
+    (M, dof) float64 each joint's offset, true minus commanded angle, deg (what the size tasks
+    learn; ``task.targets_from(ds)`` reads ``mask`` and ``offset_deg``). With a multi-joint fault
+    kind (``multi``) ``y`` is the row's faulty-joint subset (an index into :func:`fault_subsets`)."""
 
     X: torch.Tensor
     y: torch.Tensor
@@ -53,28 +56,85 @@ class DataSet:
     feature_names: tuple[str, ...]
     class_names: list[str] = field(default_factory=list)
     mask: Optional[torch.Tensor] = None
+    offset_deg: Optional[torch.Tensor] = None
 
     def __len__(self) -> int:
         return self.X.shape[0]
 
     def subset(self, idx: torch.Tensor) -> "DataSet":
         return DataSet(self.X[idx], self.y[idx], self.t_s[idx], self.q_cmd_rad[idx], self.feature_names,
-                       self.class_names, None if self.mask is None else self.mask[idx])
+                       self.class_names, None if self.mask is None else self.mask[idx],
+                       None if self.offset_deg is None else self.offset_deg[idx])
+
+
+def fault_subsets(fault: Fault, dof: int) -> torch.Tensor:
+    """(S, dof) bool: the faulty-joint subsets a multi-joint fault kind can draw, every subset of
+    a count k with ``n_faulty_probs[k] > 0`` (:func:`ur10fd.sim.faults.subset_masks` order: by
+    count, none first); what a fixed data set for ``fault=multi`` runs along the motion."""
+    masks = subset_masks(dof, fault.max_joints)
+    probs = fault.n_faulty_probs
+    keep = torch.tensor([probs[int(c)] > 0 for c in masks.sum(1)], dtype=torch.bool)
+    return masks[keep]
+
+
+def subset_names(masks: torch.Tensor) -> list[str]:
+    """``no_fault``, ``joint2``, ``joint1+joint3`` ...: one name per faulty-joint subset (S, dof)."""
+    return ["+".join(f"joint{j + 1}" for j in m.nonzero().flatten().tolist()) or "no_fault" for m in masks]
+
+
+def run_masks(plant: Plant, classes: Optional[Sequence[int]] = None) -> torch.Tensor:
+    """The faulty-joint sets a fixed data set runs along the whole motion, one run each: the
+    single-fault classes (:func:`ur10fd.sim.faults.class_masks`, ``classes`` of them), or for a
+    multi-joint fault kind every subset it can draw (:func:`fault_subsets`)."""
+    if getattr(plant.fault, "multi_joint", False):
+        if classes is not None:
+            raise ValueError(f"classes={list(classes)!r} is not allowed with fault kind {plant.fault.kind}: the data "
+                             "set runs every faulty-joint subset it can draw")
+        return fault_subsets(plant.fault, plant.dof)
+    return class_masks(plant.dof, None if classes is None else [int(c) for c in classes])
+
+
+def cat_samples(parts: Sequence[PlantSamples]) -> PlantSamples:
+    """Plant batches one after the other as one batch (rows in order)."""
+    cat = lambda name: torch.cat([getattr(p, name) for p in parts])  # noqa: E731
+    offsets = [p.offset_rad for p in parts]
+    return PlantSamples(cat("t_s"), cat("q_cmd_rad"), cat("q_true_rad"), cat("pose"), cat("mask"),
+                        offset_rad=None if any(o is None for o in offsets) else torch.cat(offsets))
+
+
+def plant_samples(plant: Plant, trajectory: Trajectory, sample_hz: float, classes: Optional[Sequence[int]] = None,
+                  seed: int = 0) -> tuple[PlantSamples, torch.Tensor]:
+    """The plant's samples of a fixed data set and each row's run (class, or subset index): every
+    single-fault class over the whole trajectory in one plant call (the study's), rows by class
+    then time; with a multi-joint fault kind every subset of :func:`fault_subsets`, one plant
+    call per subset (a fault drawn ``per: motion`` is drawn once per subset), in that order.
+    ``seed`` seeds one generator for every draw (the measurement's, the fault's)."""
+    g = torch.Generator().manual_seed(int(seed))
+    if getattr(plant.fault, "multi_joint", False):
+        masks = run_masks(plant, classes)
+        s = cat_samples([plant.along(trajectory, sample_hz, masks[i:i + 1], g) for i in range(masks.shape[0])])
+        runs = torch.arange(masks.shape[0])
+    else:
+        runs = torch.tensor(list(range(plant.dof + 1)) if classes is None else [int(c) for c in classes],
+                            dtype=torch.int64)
+        s = plant.along(trajectory, sample_hz, class_masks(plant.dof, runs.tolist()), g)
+    T = len(s) // len(runs)
+    return s, runs.repeat_interleave(T)
 
 
 def plant_dataset(plant: Plant, trajectory: Trajectory, sample_hz: float, feature: str = "pose_rpy",
                   classes: Optional[Sequence[int]] = None, seed: int = 0) -> DataSet:
     """Every class (0 = no fault, j = joint j faulty) over the whole trajectory sampled at
     ``sample_hz``, through the plant, then the features; rows ordered by class, then time.
-    ``seed`` seeds the measurement's randomness (none for ``exact``)."""
+    ``seed`` seeds the measurement's randomness (none for ``exact``). A multi-joint fault kind
+    (``multi``): every faulty-joint subset it can draw instead of the classes (a balanced set of
+    subsets along the motion, :func:`plant_samples`), ``y`` the subset's index."""
     feats = get_features(feature)
-    classes = list(range(plant.dof + 1)) if classes is None else [int(c) for c in classes]
-    masks = class_masks(plant.dof, classes)
-    s = plant.along(trajectory, sample_hz, masks, torch.Generator().manual_seed(int(seed)))
-    T = len(s) // len(classes)
-    y = torch.tensor(classes, dtype=torch.int64).repeat_interleave(T)
+    s, y = plant_samples(plant, trajectory, sample_hz, classes, seed)
+    multi = getattr(plant.fault, "multi_joint", False)
+    names = subset_names(run_masks(plant)) if multi else class_names(plant.dof)
     return DataSet(feats.compute(s.q_cmd_rad, s.pose, plant.robot), y, s.t_s, s.q_cmd_rad,
-                   feats.feature_names(plant.dof), class_names(plant.dof), s.mask)
+                   feats.feature_names(plant.dof), names, s.mask, s.offset_deg)
 
 
 def scenario_dataset(trajectory: Trajectory, sample_hz: float, fault: Fault, robot: Optional[Robot] = None,
@@ -225,7 +285,7 @@ class OnTheFlyBatches(BatchSource):
         ``trajectory`` (default: the source's)."""
         s = self.plant.draw(trajectory if trajectory is not None else self.trajectory, n, self._g)
         X = self.features.compute(s.q_cmd_rad, s.pose, self.plant.robot)
-        return self.scaler(X).to(torch.float32), (s.label if self.task is None else self.task.targets(s.mask))
+        return self.scaler(X).to(torch.float32), (s.label if self.task is None else self.task.targets_from(s))
 
     def next_motion(self) -> Trajectory:
         """With ``fresh_motions``: a new motion of the trajectory's family, its seed drawn from the

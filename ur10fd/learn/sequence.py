@@ -103,6 +103,8 @@ class SequenceModel(nn.Module):
     them, a recurrent model)."""
 
     kind: str = ""
+    #: A causal sequence model: (B, T, F) -> (B, T, C) (the training job serves it windows).
+    sequence = True
 
     def __init__(self, in_features: int, n_classes: int, input_map: bool):
         super().__init__()

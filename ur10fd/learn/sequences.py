@@ -10,7 +10,10 @@ motion and nothing after.
 - :func:`split_motions`: train / validation / test *motion* indices from a seed (optionally
   stratified by each motion's class), so no window of a test motion is seen in training;
 - :func:`plant_motions`: a fixed set of motions from a plant (fresh random motions, or one
-  trajectory many times), one plant call per motion, balanced classes;
+  trajectory many times), one plant call per motion, balanced classes; :func:`plant_runs`: every
+  motion once per class (or faulty-joint subset), :func:`time_blocks`: one long motion's runs cut
+  into stretches of time, :func:`group_parts`: their split by motion (stretch);
+- :func:`stack_motions`: whole motions as one padded batch (validation / test of a causal model);
 - :class:`FixedWindows`: batches of windows of fixed motions, seeded shuffling;
 - :class:`OnTheFlyWindows`: fresh windows every batch, each on a fresh motion, through the plant
   and the features and the fitted scaler.
@@ -199,6 +202,9 @@ class MotionSet:
     onset: torch.Tensor
     feature_names: tuple[str, ...]
     class_names: list[str] = field(default_factory=list)
+    #: (M,) int64 or None: the group each motion belongs to, the base motion (or time block) it is
+    #: one run of (:func:`plant_runs`, :func:`time_blocks`); :func:`group_parts` splits by group.
+    group: Optional[torch.Tensor] = None
 
     def __len__(self) -> int:
         return len(self.X)
@@ -297,7 +303,7 @@ def plant_motions(plant: Plant, trajectory: Trajectory, sample_hz: float, n_moti
     uniform random sample 1..N-1 instead of at its start (a fault kind's own ``onset_s`` applies
     on top). Random draws from a generator seeded with ``seed``, per motion in this order: the
     motion's seed, its faulty joints (multi-joint kinds), the onset (if ``onset_prob`` > 0), the
-    plant's."""
+    plant's. (:func:`plant_runs`: every motion in every class instead.)"""
     n = _checks.integer("n_motions", n_motions, 1, MAX_MOTIONS)
     sample_hz = _checks.positive("sample_hz", sample_hz)
     onset_prob = _onset_prob(onset_prob)
@@ -338,6 +344,124 @@ def plant_motions(plant: Plant, trajectory: Trajectory, sample_hz: float, n_moti
         onsets.append(int(acts[0]) if len(acts) else N)
     return MotionSet(X, masks, ts, qs, offs, torch.tensor(labels, dtype=torch.int64),
                      torch.tensor(onsets, dtype=torch.int64), feats.feature_names(plant.dof), class_names(plant.dof))
+
+
+def plant_runs(plant: Plant, trajectory: Trajectory, sample_hz: float, n_motions: int, masks: torch.Tensor,
+               feature: str = "residual", seed: int = 0, onset_prob: float = 0.0,
+               fresh_motions: Optional[bool] = None) -> MotionSet:
+    """``n_motions`` motions, each run through the plant once per faulty-joint set of ``masks``
+    (K, dof) (every class: :func:`ur10fd.sim.faults.class_masks`; every subset of a multi-joint
+    fault: :func:`ur10fd.learn.data.fault_subsets`), one plant call per run: run k of motion m is
+    motion ``m K + k`` of the set, ``group`` m. Every motion thus appears in every class, so
+    nothing about the motion itself (its joint angles, which residual features carry) tells the
+    classes apart, and a split by group (:func:`group_parts`) holds out whole motions.
+    ``fresh_motions`` (default: whenever the trajectory kind can): motion m is a new motion of the
+    family (a seed from the disjoint stream of :meth:`ur10fd.learn.data.OnTheFlyBatches.next_motion`);
+    otherwise every motion is ``trajectory``. ``onset_prob``: as :func:`plant_motions`, drawn per
+    run. ``label``: the run's class where at most one joint is faulty, the number of faulty joints
+    with a multi-joint fault kind. Random draws from one generator seeded with ``seed``: per
+    motion its seed, then per run its onset (if ``onset_prob`` > 0) and the plant's."""
+    n = _checks.integer("n_motions", n_motions, 1, MAX_MOTIONS)
+    sample_hz = _checks.positive("sample_hz", sample_hz)
+    onset_prob = _onset_prob(onset_prob)
+    fresh = _fresh(trajectory, fresh_motions)
+    if trajectory.dof != plant.dof:
+        raise ValueError(f"trajectory has {trajectory.dof} joints but robot {plant.robot.name!r} has {plant.dof}")
+    if not isinstance(masks, torch.Tensor) or masks.dtype != torch.bool or masks.ndim != 2 \
+            or masks.shape[1] != plant.dof or masks.shape[0] < 1:
+        raise ValueError(f"masks must be a (K, {plant.dof}) bool tensor of faulty-joint sets, K >= 1")
+    if n * masks.shape[0] > MAX_MOTIONS:
+        raise ValueError(f"n_motions x runs = {n} x {masks.shape[0]} is over MAX_MOTIONS={MAX_MOTIONS}")
+    multi = bool(getattr(plant.fault, "multi_joint", False))
+    feats = get_features(feature)
+    g = torch.Generator().manual_seed(int(seed))
+    out: dict[str, list] = {k: [] for k in ("X", "mask", "t_s", "q_cmd_rad", "offset_deg")}
+    labels, onsets, groups = [], [], []
+    for m in range(n):
+        traj = _fresh_motion(trajectory, g) if fresh else trajectory
+        t, q = traj.sample(sample_hz)
+        N = t.shape[0]
+        for joints in masks:
+            k = 0
+            if onset_prob > 0:
+                coin = float(torch.rand((), generator=g, dtype=torch.float64))
+                k_on = int(torch.randint(1, max(N, 2), (), generator=g))
+                if coin < onset_prob:
+                    k = min(k_on, N - 1)
+            faulty = joints.expand(N, plant.dof) & (torch.arange(N) >= k)[:, None]
+            s = plant.run(t, q, faulty, g)
+            out["X"].append(feats.compute(s.q_cmd_rad, s.pose, plant.robot).to(torch.float64))
+            out["mask"].append(s.mask)
+            out["t_s"].append(s.t_s)
+            out["q_cmd_rad"].append(s.q_cmd_rad)
+            out["offset_deg"].append(torch.rad2deg(s.q_true_rad - q))
+            labels.append(int(joints.sum()) if multi else int(label_from_mask(joints[None])[0]))
+            acts = s.mask.any(1).nonzero()
+            onsets.append(int(acts[0]) if len(acts) else N)
+            groups.append(m)
+    return MotionSet(out["X"], out["mask"], out["t_s"], out["q_cmd_rad"], out["offset_deg"],
+                     torch.tensor(labels, dtype=torch.int64), torch.tensor(onsets, dtype=torch.int64),
+                     feats.feature_names(plant.dof), class_names(plant.dof), torch.tensor(groups, dtype=torch.int64))
+
+
+def time_blocks(ms: MotionSet, n_blocks: int) -> MotionSet:
+    """Every motion of ``ms`` cut into ``n_blocks`` consecutive time blocks of ``N_m //
+    n_blocks`` samples each (the remainder at the end is dropped), as motions of their own:
+    block b of motion m is motion ``m * n_blocks + b`` of group b, with the motion's label and
+    the block's own onset (its first faulty sample; its length: none). What one long motion run
+    once per class becomes, so that a split by group (:func:`group_parts`) holds out whole
+    stretches of time in every class: no window spans two blocks."""
+    n_blocks = _checks.integer("n_blocks", n_blocks, 1, MAX_MOTIONS)
+    out: dict[str, list] = {k: [] for k in ("X", "mask", "t_s", "q_cmd_rad", "offset_deg")}
+    labels, onsets = [], []
+    for m in range(len(ms)):
+        L = ms.lengths[m] // n_blocks
+        if L < 1:
+            raise ValueError(f"n_blocks={n_blocks} is more than motion {m}'s {ms.lengths[m]} samples")
+        for b in range(n_blocks):
+            sl = slice(b * L, (b + 1) * L)
+            for k in out:
+                out[k].append(getattr(ms, k)[m][sl])
+            labels.append(int(ms.label[m]))
+            acts = out["mask"][-1].any(1).nonzero()
+            onsets.append(int(acts[0]) if len(acts) else L)
+    return MotionSet(out["X"], out["mask"], out["t_s"], out["q_cmd_rad"], out["offset_deg"],
+                     torch.tensor(labels, dtype=torch.int64), torch.tensor(onsets, dtype=torch.int64),
+                     ms.feature_names, ms.class_names,
+                     torch.arange(n_blocks, dtype=torch.int64).repeat(len(ms)))
+
+
+def group_parts(group: torch.Tensor, train: float = 0.70, val: float = 0.15,
+                seed: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Train / validation / test motion indices, split by *group* (``MotionSet.group``: the base
+    motion or time block each motion is a run of): the groups are split (:func:`split_motions`
+    over their number) and every motion goes where its group goes, so every run of a held-out
+    motion (stretch of time) is held out, in every class. Each part in ascending order."""
+    if not isinstance(group, torch.Tensor) or group.ndim != 1 or group.dtype != torch.int64 or len(group) == 0:
+        raise ValueError("group must be a non-empty (M,) int64 tensor (each motion's group)")
+    n = int(group.max()) + 1
+    parts = split_motions(n, train, val, seed)
+    return tuple(torch.isin(group, p).nonzero().flatten() for p in parts)
+
+
+def stack_motions(X: Sequence[torch.Tensor], Y: Sequence[torch.Tensor],
+                  motions: Optional[Sequence[int]] = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Motions (each (N_m, F), their targets (N_m, ...)) as one batch for a causal model: X (M,
+    N, F) and Y (M, N, ...) right-padded with zeros to the longest motion N, and ``valid`` (M, N)
+    bool, False on the padding. A causal model's output at a valid sample does not see the
+    padding (it comes after), so ``model(X)[valid]`` is every sample of every motion run whole."""
+    idx = range(len(X)) if motions is None else _motion_indices(motions, len(X))
+    xs, ys = [X[m] for m in idx], [Y[m] for m in idx]
+    if not xs:
+        raise ValueError("no motion to stack")
+    N = max(x.shape[0] for x in xs)
+    Xp = xs[0].new_zeros((len(xs), N, *xs[0].shape[1:]))
+    Yp = ys[0].new_zeros((len(ys), N, *ys[0].shape[1:]))
+    valid = torch.zeros(len(xs), N, dtype=torch.bool)
+    for i, (x, y) in enumerate(zip(xs, ys)):
+        Xp[i, :x.shape[0]], Yp[i, :y.shape[0]] = x, y
+        valid[i, :x.shape[0]] = True
+    return Xp, Yp, valid
 
 
 # --------------------------------------------------------------------------------------------

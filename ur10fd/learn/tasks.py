@@ -39,9 +39,21 @@ TASKS: Registry = Registry("task")
 
 
 class Task:
-    """Base class of a task kind (stateless; one instance per kind)."""
+    """Base class of a task kind (stateless; one instance per kind).
+
+    How a training job presents it (class attributes): ``headline_key``, the key of
+    :meth:`scores` that :meth:`headline` computes (the progress bar's, TensorBoard's
+    ``<headline_key>/val`` and the sweep objective), ``headline_label`` (a figure's axis),
+    ``headline_percent`` (shown x 100 with a %), ``higher_is_better``; ``loss_label``; and
+    ``summary_keys``, the scalar scores written to TensorBoard's hparams entry."""
 
     name: str = ""
+    headline_key: str = "accuracy"
+    headline_label: str = "accuracy (%)"
+    headline_percent: bool = True
+    higher_is_better: bool = True
+    loss_label: str = "loss"
+    summary_keys: tuple = ()
 
     def n_outputs(self, dof: int) -> int:
         raise NotImplementedError
@@ -75,12 +87,25 @@ class Task:
         ``joint_prob`` (N, dof), ``offset_deg`` (N, dof), those the task answers."""
         raise NotImplementedError
 
+    def named_scores(self, scores: dict, dof: int) -> dict:
+        """The per-class / per-joint entries of ``scores`` keyed by name (metrics.json's top
+        level: ``per_class_recall`` for a classifier, ``per_joint_f1`` / ``per_joint_mae_deg``
+        for the joint tasks); those the task has."""
+        return {}
+
+    @classmethod
+    def summary(cls, scores: dict) -> str:
+        """One line of the test scores (a training job's closing line)."""
+        return ", ".join(f"{k} {scores[k]:.4g}" for k in cls.summary_keys if k in scores)
+
 
 @TASKS.register("fault_class")
 class FaultClass(Task):
     """Which joint is faulty: 1 + dof classes, at most one faulty joint per sample."""
 
     name = "fault_class"
+    loss_label = "cross-entropy"
+    summary_keys = ("accuracy", "precision", "recall", "auroc", "cross_entropy")
 
     def __init__(self):
         self._ce = nn.CrossEntropyLoss()
@@ -107,6 +132,14 @@ class FaultClass(Task):
 
     def decode(self, outputs: torch.Tensor) -> dict:
         return {"posteriors": torch.softmax(outputs, dim=-1)}
+
+    def named_scores(self, scores: dict, dof: int) -> dict:
+        return {"per_class_recall": dict(zip(self.output_names(dof), scores["per_class_recall"]))}
+
+    @classmethod
+    def summary(cls, scores: dict) -> str:
+        return (f"test accuracy {100 * scores['accuracy']:.2f} %, macro AUC {100 * scores['auroc']:.2f} %, "
+                f"cross-entropy {scores['cross_entropy']:.4f}")
 
 
 def joint_names(dof: int) -> list[str]:
@@ -166,6 +199,10 @@ class FaultMultilabel(Task):
     per-joint precision / recall / F1, exact match by the number of faulty joints."""
 
     name = "fault_multilabel"
+    headline_key = "exact_match"
+    headline_label = "exact match (%)"
+    loss_label = "binary cross-entropy"
+    summary_keys = ("exact_match", "hamming_loss", "macro_f1", "micro_f1", "bce")
 
     def __init__(self, threshold: float = 0.5):
         self._bin = _Binary(threshold)
@@ -191,6 +228,14 @@ class FaultMultilabel(Task):
 
     def decode(self, outputs: torch.Tensor) -> dict:
         return {"joint_prob": torch.sigmoid(outputs)}
+
+    def named_scores(self, scores: dict, dof: int) -> dict:
+        return _joint_scores(scores, None, dof)
+
+    @classmethod
+    def summary(cls, scores: dict) -> str:
+        return (f"test exact match {100 * scores['exact_match']:.2f} %, Hamming loss {scores['hamming_loss']:.4f}, "
+                f"macro F1 {100 * scores['macro_f1']:.2f} %")
 
 
 #: The size losses: smooth_l1 (Huber, quadratic under beta_deg), mse, l1; all on degrees.
@@ -222,6 +267,12 @@ class FaultSize(Task):
     better)."""
 
     name = "fault_size"
+    headline_key = "mae_deg"
+    headline_label = "MAE (deg)"
+    headline_percent = False
+    higher_is_better = False
+    loss_label = "size loss (deg)"
+    summary_keys = ("mae_deg", "rmse_deg", "max_abs_error_deg", "mae_faulty_deg", "mae_healthy_deg")
 
     def __init__(self, loss: str = "smooth_l1", beta_deg: float = 0.05):
         self._size = _Size(loss, beta_deg)
@@ -252,6 +303,13 @@ class FaultSize(Task):
     def decode(self, outputs: torch.Tensor) -> dict:
         return {"offset_deg": outputs}
 
+    def named_scores(self, scores: dict, dof: int) -> dict:
+        return _joint_scores(None, scores, dof)
+
+    @classmethod
+    def summary(cls, scores: dict) -> str:
+        return f"test offset MAE {scores['mae_deg']:.4g} deg, RMSE {scores['rmse_deg']:.4g} deg"
+
 
 @TASKS.register("fault_heads")
 class FaultHeads(Task):
@@ -265,6 +323,10 @@ class FaultHeads(Task):
     ``exact_match``, ``mae_deg``); the headline is the multi-label exact match."""
 
     name = "fault_heads"
+    headline_key = "exact_match"
+    headline_label = "exact match (%)"
+    loss_label = "weighted loss"
+    summary_keys = ("accuracy", "exact_match", "mae_deg")
 
     def __init__(self, threshold: float = 0.5, loss: str = "smooth_l1", beta_deg: float = 0.05,
                  class_weight: float = 1.0, multilabel_weight: float = 1.0, size_weight: float = 1.0):
@@ -343,6 +405,54 @@ class FaultHeads(Task):
         return {"posteriors": torch.softmax(o["class"], dim=-1), "joint_prob": torch.sigmoid(o["multilabel"]),
                 "offset_deg": o["size"]}
 
+    def named_scores(self, scores: dict, dof: int) -> dict:
+        from ur10fd.learn.data import class_names
+
+        out = {}
+        if "per_class_recall" in scores["class"]:
+            out["per_class_recall"] = dict(zip(class_names(dof), scores["class"]["per_class_recall"]))
+        return out | _joint_scores(scores["multilabel"], scores["size"], dof)
+
+    @classmethod
+    def summary(cls, scores: dict) -> str:
+        return (f"test exact match {100 * scores['exact_match']:.2f} %, single-fault accuracy "
+                f"{100 * scores['accuracy']:.2f} %, offset MAE {scores['mae_deg']:.4g} deg")
+
+
+def _joint_scores(multilabel, size, dof: int) -> dict:
+    names = joint_names(dof)
+    out = {}
+    if multilabel is not None:
+        out["per_joint_f1"] = dict(zip(names, multilabel["per_joint_f1"]))
+    if size is not None:
+        out["per_joint_mae_deg"] = dict(zip(names, size["per_joint_mae_deg"]))
+    return out
+
 
 def get_task(name: str) -> Task:
     return TASKS.get(name)()
+
+
+def task_from_node(node) -> Task:
+    """The task a (plain) config's ``task`` node names, built with its fields (a plain string or
+    none: that kind with its defaults; none at all: ``fault_class``, the study's); a bad node is
+    a one-line ``ValueError``."""
+    if node is None:
+        node = {"name": "fault_class"}
+    if isinstance(node, str):
+        node = {"name": node}
+    if not isinstance(node, dict) or not isinstance(node.get("name"), str):
+        raise ValueError(f"task must name a task kind ({', '.join(TASKS.names())}), got {node!r}"[:300])
+    fields = {k: v for k, v in node.items() if k != "name"}
+    try:
+        return TASKS.build(node["name"], **fields)
+    except ValueError as exc:
+        raise ValueError(f"task={node['name']}: {exc}") from None
+
+
+def headline_objective(task_name: str, scores: dict) -> float:
+    """A sweep's objective from one split's scores: the task's headline, negated where lower is
+    better (an optimiser that maximises it then minimises e.g. the offset MAE)."""
+    cls = TASKS.get(task_name)
+    v = float(scores[cls.headline_key])
+    return v if cls.higher_is_better else -v

@@ -1,6 +1,13 @@
 """The training loop: the task's loss (cross-entropy for ``fault_class``) on batches from any
 :class:`~ur10fd.learn.data.BatchSource`, validation every epoch, early stopping on the validation loss
-with best-weights restore, exact resume."""
+with best-weights restore, exact resume.
+
+Sequence models (``sequence=True``): a batch is windows ``X (B, T, F)`` with per-sample targets
+``Y (B, T, ...)``; the model's outputs ``(B, T, C)`` and the targets are flattened over time
+into the batch (:func:`flatten_time`: the loss is the task's mean over every scored sample), the
+first ``warmup`` samples of every window left out of the loss (their state has seen fewer than
+``warmup`` samples). Validation is every sample of whole held-out motions: ``X_val (M, N, F)``,
+``y_val (M, N, ...)`` and ``val_mask (M, N)`` (False on padding), no warm-up."""
 
 from __future__ import annotations
 
@@ -20,8 +27,10 @@ log = logging.getLogger("ur10fd.train")
 class Progress:
     """A one-line progress bar on a terminal; periodic log lines otherwise."""
 
-    def __init__(self, total: int, mode: str = "auto", log_every: int = 50, stream=None):
+    def __init__(self, total: int, mode: str = "auto", log_every: int = 50, stream=None,
+                 headline: str = "val_acc", percent: bool = True):
         self.total, self.log_every = total, log_every
+        self.headline, self.percent = headline, percent  # the validation figure's name and format
         self.stream = stream or sys.stderr
         if mode == "auto":
             mode = "bar" if getattr(self.stream, "isatty", lambda: False)() else "log"
@@ -29,7 +38,8 @@ class Progress:
         self._last = 0.0
 
     def update(self, epoch: int, train_loss: float, val_loss: float, val_acc: float) -> None:
-        text = f"epoch {epoch}/{self.total}  loss {train_loss:.4g}  val_loss {val_loss:.4g}  val_acc {100 * val_acc:.2f}%"
+        shown = f"{100 * val_acc:.2f}%" if self.percent else f"{val_acc:.4g}"
+        text = f"epoch {epoch}/{self.total}  loss {train_loss:.4g}  val_loss {val_loss:.4g}  {self.headline} {shown}"
         if self.mode == "bar":
             now = time.monotonic()
             if now - self._last < 0.1 and epoch < self.total:
@@ -48,6 +58,15 @@ class Progress:
             self.stream.flush()
 
 
+def flatten_time(outputs: torch.Tensor, targets: torch.Tensor, warmup: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
+    """A sequence model's outputs (B, T, C) and targets (B, T, ...) as (B (T - warmup), C) and
+    (B (T - warmup), ...): time flattened into the batch, the first ``warmup`` steps of every
+    window dropped."""
+    if warmup:
+        outputs, targets = outputs[:, warmup:], targets[:, warmup:]
+    return outputs.reshape(-1, outputs.shape[-1]), targets.reshape(-1, *targets.shape[2:])
+
+
 class Trainer:
     """Trains ``model`` with ``optimizer`` on ``source``; validates on (X_val, y_val) every epoch.
 
@@ -64,8 +83,13 @@ class Trainer:
                  y_val: torch.Tensor, max_epochs: int, patience: int,
                  on_epoch: Optional[Callable[[dict], None]] = None, progress: Optional[Progress] = None,
                  loss_scale: float = 1.0, scheduler=None, task=None,
-                 should_stop: Optional[Callable[[], bool]] = None, select: str = "best"):
+                 should_stop: Optional[Callable[[], bool]] = None, select: str = "best",
+                 sequence: bool = False, warmup: int = 0, val_mask: Optional[torch.Tensor] = None):
         self.model, self.optimizer, self.source = model, optimizer, source
+        self.sequence, self.warmup = bool(sequence), int(warmup)
+        if self.sequence and (X_val.ndim != 3 or val_mask is None or tuple(val_mask.shape) != tuple(X_val.shape[:2])):
+            raise ValueError("a sequence trainer validates on whole motions: X_val (M, N, F) and val_mask (M, N)")
+        self.val_mask = val_mask
         dtype = next((p.dtype for p in model.parameters() if p.is_floating_point()), torch.float32)
         self.X_val, self.y_val = X_val.to(dtype), y_val  # the model's dtype (trainer.dtype; float32 by default)
         self.max_epochs, self.patience = int(max_epochs), int(patience)
@@ -83,6 +107,10 @@ class Trainer:
         self.task = task
         self.loss_fn = task.loss if loss_scale == 1.0 else (lambda out, y: task.loss(out, y) * loss_scale)
         self.loss_scale = loss_scale
+        self.sample_loss = self.loss_fn  # on (samples, C) outputs: validation's
+        if self.sequence:  # a window batch: time flattened into the batch, the warm-up dropped
+            flat = self.loss_fn
+            self.loss_fn = lambda out, y: flat(*flatten_time(out, y, self.warmup))
         self.epoch = 0
         self.best_val_loss = float("inf")
         self.best_epoch = 0
@@ -114,14 +142,18 @@ class Trainer:
                 loss = self.loss_fn(self.model(X), y)
                 loss.backward()
                 self.optimizer.step()
-            total += float(loss.detach()) / self.loss_scale * len(y)
-            count += len(y)
+            n = len(y) if not self.sequence else y.shape[0] * (y.shape[1] - self.warmup)  # the samples scored
+            total += float(loss.detach()) / self.loss_scale * n
+            count += n
         return total / max(count, 1)
 
     @torch.no_grad()
     def validate(self) -> tuple[float, float]:
         self.model.eval()
         logits = self.model(self.X_val)
+        if self.sequence:  # every sample of the whole held-out motions (not the padding)
+            logits, y = logits[self.val_mask], self.y_val[self.val_mask]
+            return float(self.sample_loss(logits, y)) / self.loss_scale, self.task.headline(logits, y)
         loss = float(self.loss_fn(logits, self.y_val)) / self.loss_scale
         acc = self.task.headline(logits, self.y_val)
         return loss, acc
