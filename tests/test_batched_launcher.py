@@ -189,6 +189,12 @@ def test_plan_groups_what_shares_a_computation():
     assert bt.why_not(configs[5]).startswith("optim=sgd")
     assert sorted(len(t) for t in bt.plan(configs[:3] + configs[6:], max_group=3)) == [1, 3]
     assert sorted(len(t) for t in bt.plan(configs[:2], n_workers=2)) == [1, 1]
+    # two workers: a group holding more than half the work (16 x the samples per epoch) is split,
+    # so the workers finish together; the largest task comes first
+    fast = [cfg(f"seed={i}", "freq=50") for i in range(4)] + [cfg(f"seed={i}", "freq=800") for i in range(4)]
+    tasks = bt.plan(fast, n_workers=2)
+    assert sorted(map(sorted, tasks)) == [[0, 1, 2, 3], [4, 5], [6, 7]] and tasks[0] in ([4, 5], [6, 7])
+    assert sorted(map(sorted, bt.plan(fast, n_workers=1))) == [[0, 1, 2, 3], [4, 5, 6, 7]]
 
 
 def test_launcher_options_are_checked():
@@ -258,3 +264,28 @@ def test_cosine_schedule_members_equal_their_jobs_alone(tmp_path):
         assert max(abs(a["lr"] - b["lr"]) for a, b in zip(cb["trainer"]["history"], cg["trainer"]["history"])) < 1e-15
         assert max_diff(cb["model"]["state"], cg["model"]["state"]) <= 1e-9
         assert max_diff(cb["scheduler"], cg["scheduler"]) <= 1e-12
+
+
+def test_a_compacted_group_trains_its_survivors_as_the_whole_group_would(tmp_path):
+    """Once half the members stopped the group drops their rows; the others go on exactly."""
+    runs = {}
+    for compact in (False, True):
+        group = _prepared(tmp_path / str(compact), 4)
+        group[0].trainer.max_epochs, group[1].trainer.max_epochs = 5, 9  # they stop; 2 and 3 go on to 40
+        assert bt.fit_group(group, compact=compact)
+        runs[compact] = group
+    assert [runs[True][k].trainer.epoch for k in range(4)] == [5, 9, 40, 40]
+    for k in range(4):
+        a, b = runs[False][k], runs[True][k]
+        assert a.trainer.epoch == b.trainer.epoch and a.trainer.best_epoch == b.trainer.best_epoch
+        assert max_diff(a.learner.model.state_dict(), b.learner.model.state_dict()) <= 1e-12
+        assert max_diff(a.learner.optimizer.state_dict()["state"], b.learner.optimizer.state_dict()["state"]) <= 1e-12
+
+
+def test_select_members_refuses_bad_rows():
+    from ur10fd.learn.batched import BatchedAdam, BatchedFeedForward, select_members
+
+    m = BatchedFeedForward(3)
+    for rows in ([], [3], [0, 0], [-1]):
+        with pytest.raises(ValueError, match="rows must be distinct member indices"):
+            select_members(m, BatchedAdam(m), rows)

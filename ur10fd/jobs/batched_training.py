@@ -38,6 +38,7 @@ from ur10fd.learn.batched import (
     adam_step,
     compile_adam_step,
     compile_loss_and_grad,
+    select_members,
 )
 from ur10fd.learn.data import FixedBatches
 from ur10fd.learn.models import FeedForward
@@ -122,7 +123,8 @@ class _Member:
     """One member's view: its job, index, whether it still trains."""
 
     def __init__(self, k: int, job):
-        self.k, self.job, self.trainer = k, job, job.trainer
+        self.k, self.job, self.trainer = k, job, job.trainer  # k: its row in the group's tensors
+        self.index = k  # its place among the jobs given (the callbacks' k)
         self.state = "training" if not job.trainer.done else "fitted"
         self.error: Optional[BaseException] = None
         self.checkpoint_every = int(job.cfg.trainer.checkpoint_every)
@@ -145,7 +147,7 @@ def _batched_optimiser(kind: str, model: BatchedFeedForward, jobs: Sequence) -> 
     raise ValueError(f"optim={kind} cannot run in a batched group (batched: {', '.join(OPTIMISERS)})")
 
 
-def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
+def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False, compact: bool = True,
               should_stop: Optional[Callable[[], bool]] = None,
               on_fitted: Optional[Callable[[int], None]] = None,
               on_failed: Optional[Callable[[int, BaseException], None]] = None) -> bool:
@@ -155,7 +157,9 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
     then ``on_fitted(k)``; a member whose epoch raises (a diverged loss) is masked out and
     ``on_failed(k, exc)`` is called, the others go on. ``should_stop()`` is asked at every epoch
     boundary: when true every member still training writes ``last.pt`` there (an exact resume
-    point) and ``False`` is returned (``True``: every member ran to its end)."""
+    point) and ``False`` is returned (``True``: every member ran to its end). ``compact``: once half
+    the rows belong to stopped members, the group goes on with the others only (a stopped member
+    costs nothing more; an early-stopped protocol's long tail runs at the size of its survivors)."""
     jobs = list(jobs)
     K = len(jobs)
     members = [_Member(k, j) for k, j in enumerate(jobs)]
@@ -166,11 +170,13 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
     for m in members:  # a member restored from a checkpoint would start there (not used by the launcher)
         if m.trainer.epoch > 0:
             raise ValueError("fit_group starts every member at epoch 0")
-    if kind == "adam":
-        step = compile_adam_step(model, opt, scale) if compile else (
-            lambda X, y, active=None: adam_step(model, opt, X, y, active, scale))
-    else:
-        loss_grad = compile_loss_and_grad(model, scale) if compile else (lambda X, y: model.loss_and_grad(X, y, scale))
+    def steps():
+        if kind == "adam":
+            return compile_adam_step(model, opt, scale) if compile else (
+                lambda X, y, active=None: adam_step(model, opt, X, y, active, scale))
+        return compile_loss_and_grad(model, scale) if compile else (lambda X, y: model.loss_and_grad(X, y, scale))
+
+    step = loss_grad = steps()
     X_val = torch.stack([j.trainer.X_val for j in jobs]).to(model.dtype)
     y_val = torch.stack([j.trainer.y_val for j in jobs])
     task = jobs[0].trainer.task
@@ -199,7 +205,7 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
         m.trainer.restore_best()
         m.job.saver.save("best")
         if on_fitted is not None:
-            on_fitted(m.k)
+            on_fitted(m.index)
 
     for m in members:
         if m.state == "fitted":
@@ -253,11 +259,22 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
                 m.trainer.model = m.job.learner.model
                 m.job.tb.close()
                 if on_failed is not None:
-                    on_failed(k, exc)
+                    on_failed(m.index, exc)
                 continue
             if m.trainer.done:
-                m.trainer.progress is not None and m.trainer.progress.close()
+                if m.trainer.progress is not None:
+                    m.trainer.progress.close()
                 fitted(m)
+        live = [m for m in members if m.state == "training"]
+        if compact and 0 < len(live) <= K // 2:  # half the rows are stopped members: drop them
+            rows = [m.k for m in live]
+            model, opt = select_members(model, opt, rows)
+            best, X_val, y_val = best[rows].clone(), X_val[rows], y_val[rows]
+            batches.select(rows)
+            for n, m in enumerate(live):
+                m.k = n
+            members, K = live, len(live)
+            step = loss_grad = steps()
 
 
 class GroupBatches:
@@ -292,6 +309,12 @@ class GroupBatches:
         y = torch.gather(self.y, 1, order)
         for i in range(0, self.n, self.batch_size):
             yield X[:, i:i + self.batch_size], y[:, i:i + self.batch_size]
+
+    def select(self, rows: Sequence[int]) -> None:
+        """Keep the members ``rows`` (in that order)."""
+        self.sources = [self.sources[r] for r in rows]
+        if self.fixed:
+            self.X, self.y = self.X[list(rows)], self.y[list(rows)]
 
     def _zipped(self, active: Sequence[bool]):
         its = [iter(s) if a else None for s, a in zip(self.sources, active)]
@@ -371,17 +394,21 @@ def plan(configs: Sequence[DictConfig], n_workers: int = 1, max_group: int = 64)
     for idx in groups.values():
         for s in range(0, len(idx), max_group):
             tasks.append(idx[s:s + max_group])
-    while len(tasks) + len(singles) < n_workers:
-        big = max(tasks, key=len, default=None)
-        if big is None or len(big) < 2:
+
+    def cost(t: list[int]) -> float:
+        """A task's work: its members' epochs x samples per epoch (the rate), plus a fixed cost."""
+        c = configs[t[0]]
+        return len(t) * (float(c.trainer.max_epochs) * float(c.freq) + 5e3)
+
+    # split the largest group while it holds more than a worker's share of the work (or there are
+    # fewer tasks than workers): the workers finish together instead of one waiting on the largest
+    total = sum(cost(t) for t in tasks) + sum(cost(t) for t in singles)
+    while n_workers > 1:
+        big = max(tasks, key=cost, default=None)
+        if big is None or len(big) < 2 or (cost(big) <= total / n_workers and len(tasks) + len(singles) >= n_workers):
             break
         tasks.remove(big)
         tasks += [big[:len(big) // 2], big[len(big) // 2:]]
-
-    def cost(t: list[int]) -> float:
-        c = configs[t[0]]
-        return float(c.trainer.max_epochs) * float(c.freq) * (len(t) ** 0.5 if len(t) > 1 else 1.0)
-
     return sorted(tasks + singles, key=cost, reverse=True)
 
 

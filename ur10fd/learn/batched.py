@@ -33,6 +33,7 @@ that look like an unbatched job's and resumes either way.
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 from typing import Callable, Optional, Sequence, Union
@@ -586,6 +587,30 @@ class BatchedTrainGDX:
         for i, g, d in zip(ids, _split(self.model, self.grad[k]), _split(self.model, self.dX[k])):
             g.copy_(state["state"][i]["grad"])
             d.copy_(state["state"][i]["dX"])
+
+
+def select_members(model: BatchedFeedForward, opt, rows: Sequence[int]) -> tuple[BatchedFeedForward, object]:
+    """A group of the members ``rows`` of ``model`` (in that order) with their optimiser state:
+    every per-member tensor of ``opt`` (a :class:`BatchedAdam`, :class:`BatchedTrainGDX` or
+    ``BatchedTrainSCG``: the attributes whose first dimension is the members') keeps those rows.
+    Each kept member goes on exactly as it would have in the whole group."""
+    K, idx = model.n_members, torch.as_tensor(list(rows), dtype=torch.long)
+    if idx.numel() < 1 or bool((idx < 0).any()) or bool((idx >= K).any()) or len(set(idx.tolist())) != idx.numel():
+        raise ValueError(f"rows must be distinct member indices in [0, {K}), got {list(rows)}")
+    new = BatchedFeedForward(idx.numel(), model.in_features, model.n_classes, model.hidden, model.activation,
+                             dtype=model.dtype, fast_tanh=model.fast_tanh)
+    with torch.no_grad():
+        new.flat.copy_(model.flat[idx])
+        new.in_gain.copy_(model.in_gain[idx])
+        new.in_bias.copy_(model.in_bias[idx])
+    out = copy.copy(opt)
+    out.model = new
+    for name, value in vars(opt).items():
+        if isinstance(value, torch.Tensor) and value.dim() >= 1 and value.shape[0] == K:
+            setattr(out, name, value[idx].clone())
+    if isinstance(getattr(out, "branches", None), dict):
+        out.branches = {}
+    return new, out
 
 
 def adam_step(model: BatchedFeedForward, opt: BatchedAdam, X: torch.Tensor, y: torch.Tensor,
