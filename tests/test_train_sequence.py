@@ -245,12 +245,14 @@ def test_cli_refusal_exits_2_before_any_work(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "outputs").exists()
 
 
-@pytest.mark.parametrize("entry, extra", [("monitor", ["onset_s=1.0"]), ("export", [])])
-def test_monitor_and_export_refuse_a_sequence_checkpoint_in_one_line(gru_run, tmp_path, entry, extra):
+def test_export_refuses_a_sequence_checkpoint_and_the_monitor_one_off_its_rate(gru_run, tmp_path):
+    """export writes per-sample classifiers only; the monitor runs a sequence model at its
+    training rate (20 Hz here) and refuses the default 200 Hz scenario in one line."""
     ckpt = gru_run[1] / "checkpoints" / "best.pt"
-    r = subprocess.run([sys.executable, "-m", f"ur10fd.{entry}", f"checkpoint='{ckpt}'", *extra,
-                        f"hydra.run.dir={tmp_path / 'out'}"], cwd=tmp_path, capture_output=True, text=True,
-                       env=dict(os.environ, PYTHONPATH=str(REPO)), timeout=120)
-    assert r.returncode == 2, r.stderr[-2000:]
-    assert r.stderr.strip().splitlines()[-1].startswith(f"ur10fd.{entry}: error: checkpoint=")
-    assert "is a sequence model" in r.stderr
+    for entry, extra, words in (("export", [], "is a sequence model"), ("monitor", ["onset_s=1.0"], "20")):
+        r = subprocess.run([sys.executable, "-m", f"ur10fd.{entry}", f"checkpoint='{ckpt}'", *extra,
+                            f"hydra.run.dir={tmp_path / entry}"], cwd=tmp_path, capture_output=True, text=True,
+                           env=dict(os.environ, PYTHONPATH=str(REPO)), timeout=120)
+        assert r.returncode == 2, r.stderr[-2000:]
+        last = r.stderr.strip().splitlines()[-1]
+        assert last.startswith(f"ur10fd.{entry}: error: ") and words in last, last

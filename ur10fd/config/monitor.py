@@ -16,6 +16,20 @@ from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.online import (
     DecisionParams,  # the decision node's schema is the decision logic's own parameters
 )
+from ur10fd.online.decision import JointParams
+
+
+@dataclass
+class DecisionConfig(JointParams, DecisionParams):
+    """The ``decision`` node: the class decision's smoothing and hysteresis (:class:`DecisionParams`:
+    ``smoothing``, ``alpha``, ``n``, ``enter``, ``exit``, on the posteriors) and the per-joint
+    hysteresis (:class:`~ur10fd.online.decision.JointParams`: ``joint_on``, ``joint_off``,
+    ``joint_on_samples``, ``joint_off_samples``, ``offset_on_deg``, ``offset_off_deg``, for a
+    model that answers per joint)."""
+
+    def __post_init__(self):
+        DecisionParams.__post_init__(self)
+        JointParams.__post_init__(self)
 
 
 @dataclass
@@ -63,7 +77,7 @@ class MonitorConfig(ScenarioConfig):
     joint: Any = 3  # 1..dof, 0 for no fault, or a list of joints
     log: Optional[str] = None
     recording: RecordingConfig = field(default_factory=RecordingConfig)
-    decision: DecisionParams = field(default_factory=DecisionParams)
+    decision: DecisionConfig = field(default_factory=DecisionConfig)
     realtime: bool = False  # pace the loop to the wall clock
     live: bool = False  # a live matplotlib view (needs a display)
     live_every: int = 20  # samples between redraws of the live view
@@ -133,6 +147,7 @@ def validate(cfg: DictConfig | dict) -> None:
             _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
     bag_options(r.bag)
     DecisionParams.from_config(c.decision)
+    JointParams.from_config(c.decision)
     if c.live_every < 1:
         _fail("live_every", c.live_every, "an integer >= 1")
     if not 0 <= c.threads <= 1024:

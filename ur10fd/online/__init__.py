@@ -12,7 +12,14 @@ look-ahead, and adds the decision logic an operator can trust:
   itself against the batched stage functions (``robot.fk``, the feature kind, ``scaler``,
   ``model``) on random inputs and refuses to run if they disagree; a feature kind or model they do
   not know runs through the batched stage functions on a batch of one (slow but exact).
-- :class:`DecisionLogic`: posterior smoothing (``kofn``, ``ema`` or ``none``) with hysteresis.
+- :class:`DecisionLogic`: posterior smoothing (``kofn``, ``ema`` or ``none``) with hysteresis;
+  :class:`JointHysteresis`: per-joint decisions (a joint declared faulty after its score stays at
+  or above an on threshold for N samples, cleared after it stays below an off threshold for M).
+- :class:`StreamDiagnoser` (:mod:`ur10fd.online.streaming`): the same stages for a causal
+  sequence model (its state carried from sample to sample: a GRU step, a TCN or window ring
+  buffer, in NumPy by :mod:`ur10fd.online.npstream`) or a model of another task, its answers
+  (``posteriors``, ``joint_prob``, ``offset_deg``) under fixed names; checked against the
+  batched model at construction.
 - :class:`ScenarioSource`, :class:`PoseLogSource`: where samples come from (a simulated
   scenario, or a recorded log read by :mod:`ur10fd.io.robot_log`).
 - :func:`run_stream`: the loop, with per-sample latency, optional wall-clock pacing and an
@@ -22,11 +29,14 @@ look-ahead, and adds the decision logic an operator can trust:
 """
 
 from ur10fd.online.decision import (
+           DIAGNOSIS_FAILED,
            NO_FAULT,
            SEVERAL,
            SMOOTHINGS,
            DecisionLogic,
            DecisionParams,
+           JointHysteresis,
+           JointParams,
 )
 from ur10fd.online.sample import SampleDiagnoser, SampleKinematics
 from ur10fd.online.sources import PoseLogSource, ScenarioSource, truth_labels
@@ -35,12 +45,15 @@ from ur10fd.online.stream import (
            alarm_events,
            detection,
            latency_stats,
+           run_answers,
            run_stream,
            summarise,
+           summarise_joints,
 )
+from ur10fd.online.streaming import StreamDiagnoser
 from ur10fd.online.views import LiveView, read_trace_csv, scopes_figure, write_trace_csv
 
-__all__ = ["DIAGNOSIS_FAILED", "NO_FAULT", "SEVERAL", "SMOOTHINGS", "DecisionLogic", "DecisionParams", "SampleDiagnoser",
-           "SampleKinematics", "PoseLogSource", "ScenarioSource", "truth_labels", "Trace", "alarm_events",
-           "detection", "latency_stats", "run_stream", "summarise", "LiveView", "read_trace_csv",
-           "scopes_figure", "write_trace_csv"]
+__all__ = ["DIAGNOSIS_FAILED", "NO_FAULT", "SEVERAL", "SMOOTHINGS", "DecisionLogic", "DecisionParams", "JointHysteresis",
+           "JointParams", "SampleDiagnoser", "SampleKinematics", "StreamDiagnoser", "PoseLogSource", "ScenarioSource",
+           "truth_labels", "Trace", "alarm_events", "detection", "latency_stats", "run_answers", "run_stream",
+           "summarise", "summarise_joints", "LiveView", "read_trace_csv", "scopes_figure", "write_trace_csv"]

@@ -128,3 +128,126 @@ class DecisionLogic:
         return d
 
 
+# --------------------------------------------------------------------------------------------
+# Per-joint decisions: hysteresis on a score per joint (a joint's probability, or |offset|)
+# --------------------------------------------------------------------------------------------
+#: The per-joint decision of a joint declared faulty (trace.csv's ``joint_decision_<j>``); 0: healthy.
+DECLARED = 1
+
+
+def _probability_key(key: str, value) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or not 0 < value < 1:
+        raise ValueError(f"decision.{key}={value!r} is not allowed: must be in (0, 1)")
+    return float(value)
+
+
+#: The longest per-joint hysteresis count, samples.
+MAX_COUNT = 1_000_000
+
+
+def _count_key(key: str, value) -> int:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or int(value) != value or not 1 <= value <= MAX_COUNT:
+        raise ValueError(f"decision.{key}={value!r} is not allowed: must be an integer in 1..{MAX_COUNT} (samples)")
+    return int(value)
+
+
+@dataclass
+class JointParams:
+    """Per-joint hysteresis of a model that answers per joint (``joint_prob``: ``fault_multilabel``,
+    ``fault_heads``; or only ``offset_deg``: ``fault_size``). A joint is declared faulty once its
+    score has stayed at or above the ``on`` threshold for ``joint_on_samples`` consecutive samples
+    (the last of them is the first declared one), and cleared once it has stayed below the
+    ``off`` threshold for ``joint_off_samples`` consecutive samples; in between it keeps its
+    state. The score is the joint's probability (thresholds ``joint_on`` / ``joint_off``), or for
+    a model without probabilities its offset estimate's magnitude (``offset_on_deg`` /
+    ``offset_off_deg``). ``off <= on``; ``off = 0`` never clears (a latch)."""
+
+    joint_on: float = 0.5  # a joint's probability at or above this counts toward declaring it faulty
+    joint_off: float = 0.3  # below this counts toward clearing it (0 <= joint_off <= joint_on)
+    joint_on_samples: int = 5  # consecutive samples at or above the on threshold that declare a joint
+    joint_off_samples: int = 10  # consecutive samples below the off threshold that clear it
+    offset_on_deg: float = 0.05  # fault_size models: |offset_deg| at or above this counts toward declaring
+    offset_off_deg: float = 0.025  # ... below this toward clearing (0 <= offset_off_deg <= offset_on_deg)
+
+    #: The decision keys of this class (``decision.<key>``).
+    KEYS = ("joint_on", "joint_off", "joint_on_samples", "joint_off_samples", "offset_on_deg", "offset_off_deg")
+
+    @classmethod
+    def from_config(cls, decision) -> "JointParams":
+        """From the monitor config's ``decision`` node; checks every value."""
+        return cls(**{f: decision[f] for f in cls.KEYS})
+
+    def __post_init__(self):
+        self.joint_on = _probability_key("joint_on", self.joint_on)
+        off = self.joint_off
+        if isinstance(off, bool) or not isinstance(off, (int, float)) or not 0 <= off <= self.joint_on:
+            raise ValueError(f"decision.joint_off={off!r} is not allowed: must be in [0, decision.joint_on={self.joint_on:g}]")
+        self.joint_off = float(off)
+        self.joint_on_samples = _count_key("joint_on_samples", self.joint_on_samples)
+        self.joint_off_samples = _count_key("joint_off_samples", self.joint_off_samples)
+        on = self.offset_on_deg
+        if isinstance(on, bool) or not isinstance(on, (int, float)) or not 0 < on <= 180:
+            raise ValueError(f"decision.offset_on_deg={on!r} is not allowed: must be a number of degrees in (0, 180]")
+        self.offset_on_deg = float(on)
+        off = self.offset_off_deg
+        if isinstance(off, bool) or not isinstance(off, (int, float)) or not 0 <= off <= on:
+            raise ValueError(f"decision.offset_off_deg={off!r} is not allowed: must be in [0, decision.offset_on_deg={on:g}]")
+        self.offset_off_deg = float(off)
+
+    def thresholds(self, score: str) -> tuple[float, float]:
+        """(on, off) for the score ``joint_prob`` or ``offset_deg``."""
+        return (self.joint_on, self.joint_off) if score == "joint_prob" else (self.offset_on_deg, self.offset_off_deg)
+
+
+class JointHysteresis:
+    """Per-joint decisions from a per-joint score, one sample at a time (:class:`JointParams`).
+
+    ``update(score (dof,))`` -> the number of joints declared faulty, or :data:`DIAGNOSIS_FAILED`
+    for a sample whose scores are not finite (counted in ``failures``; the counters and states
+    are left as they were, the next sample continues from them). :attr:`state` (dof,) int8: 1
+    (:data:`DECLARED`) or 0 per joint after the last finite sample. ``absolute``: the score is a
+    signed offset whose magnitude counts."""
+
+    def __init__(self, dof: int, on: float, off: float, on_samples: int, off_samples: int, absolute: bool = False):
+        if not 0 <= off <= on:
+            raise ValueError(f"off={off!r} is not allowed: must be in [0, on={on!r}]")
+        self.dof, self.on, self.off = int(dof), float(on), float(off)
+        self.on_samples, self.off_samples = int(on_samples), int(off_samples)
+        if self.on_samples < 1 or self.off_samples < 1:
+            raise ValueError(f"on_samples={on_samples!r}, off_samples={off_samples!r}: both must be integers >= 1")
+        self.absolute = bool(absolute)
+        self.state = np.zeros(self.dof, dtype=np.int8)
+        self.reset()
+
+    @classmethod
+    def from_params(cls, dof: int, params: JointParams, score: str) -> "JointHysteresis":
+        on, off = params.thresholds(score)
+        return cls(dof, on, off, params.joint_on_samples, params.joint_off_samples, absolute=score == "offset_deg")
+
+    def reset(self) -> None:
+        self.failures = 0
+        self._above = [0] * self.dof
+        self._below = [0] * self.dof
+        self._state = [0] * self.dof
+        self.state[:] = 0
+
+    def update(self, score: np.ndarray) -> int:
+        vals = score.tolist()
+        if not all(map(math.isfinite, vals)):
+            self.failures += 1
+            return DIAGNOSIS_FAILED
+        on, off, n_on, n_off = self.on, self.off, self.on_samples, self.off_samples
+        above, below, state = self._above, self._below, self._state
+        for j, v in enumerate(vals):
+            if self.absolute:
+                v = abs(v)
+            above[j] = above[j] + 1 if v >= on else 0
+            below[j] = below[j] + 1 if v < off else 0
+            if above[j] >= n_on:
+                state[j] = DECLARED
+            elif below[j] >= n_off:
+                state[j] = 0
+        self.state[:] = state
+        return sum(state)

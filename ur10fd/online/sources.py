@@ -18,6 +18,12 @@ from ur10fd.sim.trajectory import Trajectory
 # --------------------------------------------------------------------------------------------
 # Sources: one sample at a time
 # --------------------------------------------------------------------------------------------
+def truth_mask(mask: torch.Tensor, t_s: np.ndarray, onset_s: float) -> np.ndarray:
+    """(N, dof) bool ground truth per sample and joint of a fault on the ``mask`` joints from
+    ``onset_s`` (the per-joint form of :func:`truth_labels`)."""
+    return mask.numpy().astype(bool)[None, :] & (np.asarray(t_s) >= onset_s)[:, None]
+
+
 def truth_labels(mask: torch.Tensor, t_s: np.ndarray, onset_s: float) -> np.ndarray:
     """(N,) ground truth per sample of a fault on the ``mask`` joints from ``onset_s``: 0 before,
     the faulty joint after, ``SEVERAL`` (-1) when several joints are faulty."""
@@ -45,11 +51,20 @@ class ScenarioSource:
         self.kin = kinematics or SampleKinematics(self.robot)
         self._q_cmd = np.ascontiguousarray(s.q_cmd_rad.numpy())
         self._pose = np.ascontiguousarray(s.pose.to(torch.float64).numpy())
+        self._offset_rad = s.offset_rad  # each joint's true offset (truth_offset_deg), not read in the loop
         self.needs_nominal = False
 
     def truth(self) -> np.ndarray:
         """(N,) label per sample: 0 before the onset, the faulty joint after (-1 if several)."""
         return truth_labels(self.mask, self.t_s, self.plant.fault.onset_s)
+
+    def truth_mask(self) -> np.ndarray:
+        """(N, dof) bool: the joints faulty at each sample (the configured ones from the onset)."""
+        return truth_mask(self.mask, self.t_s, self.plant.fault.onset_s)
+
+    def truth_offset_deg(self) -> np.ndarray:
+        """(N, dof) each joint's true offset, true minus commanded angle, deg (0 on a healthy joint)."""
+        return torch.rad2deg(self._offset_rad).numpy()
 
     def step(self, k: int):
         """Sample k: (t_s, commanded joints (dof,) rad, measured pose (4, 4), nominal pose (the FK of
@@ -79,6 +94,16 @@ class PoseLogSource:
         if self._truth_joints is None:
             return None
         return truth_labels(joint_mask(self._truth_joints, self.dof), self.t_s, self._onset)
+
+    def truth_mask(self) -> Optional[np.ndarray]:
+        """(N, dof) bool per-joint ground truth of a labelled log, or None."""
+        if self._truth_joints is None:
+            return None
+        return truth_mask(joint_mask(self._truth_joints, self.dof), self.t_s, self._onset)
+
+    def truth_offset_deg(self) -> None:
+        """A log does not state its joints' offsets."""
+        return None
 
     def step(self, k: int):
         """As :meth:`ScenarioSource.step`; without a robot no nominal pose (the diagnoser then
