@@ -289,3 +289,38 @@ def test_select_members_refuses_bad_rows():
     for rows in ([], [3], [0, 0], [-1]):
         with pytest.raises(ValueError, match="rows must be distinct member indices"):
             select_members(m, BatchedAdam(m), rows)
+
+
+def test_preflight_takes_a_sweep_of_quoted_values():
+    """The preflight sets a plain key's sweep values on one composition: a quoted element is its
+    text (make reproduce sweeps evaluate over quoted checkpoint paths)."""
+    from ur10fd.config.schema import validate
+    from ur10fd.jobs.entry import check_overrides
+
+    seen = []
+
+    def check(cfg):
+        validate(cfg)
+        seen.append(cfg.tag)
+
+    check_overrides(["-m", "seed=0,1", "tag='a b','c=d'"], "train", check)
+    assert sorted(set(seen)) == ["a b", "c=d"]
+
+
+def test_traingdx_checkpoints_load_and_resume(sweeps, tmp_path):
+    """A traingdx checkpoint (its optimiser state holds its own "gdx" entry beside the
+    parameters') loads for evaluation and resumes, from either launcher; any other named entry is
+    still refused."""
+    from ur10fd.io import checkpoint
+
+    for launcher in ("basic", "batched"):
+        for name, folder in jobs_of(sweeps[launcher]).items():
+            checkpoint.load_diagnoser(folder / "checkpoints" / "best.pt")
+    name = next(n for n in jobs_of(sweeps["batched"]) if "optim=traingdx" in n and "patience=100000" in n)
+    last = jobs_of(sweeps["batched"])[name] / "checkpoints" / "last.pt"
+    r = cli([f"resume='{last}'", "trainer.max_epochs=310", f"hydra.run.dir={tmp_path / 'resumed'}"], tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    ckpt = torch.load(last, weights_only=False)
+    ckpt["optimizer"]["state"]["other"] = {"x": 1}
+    with pytest.raises(ValueError, match="optimizer state has an entry 'other' for no parameter"):
+        checkpoint.check_checkpoint(ckpt)

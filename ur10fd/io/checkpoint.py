@@ -352,6 +352,11 @@ def _check_scaler(sc, F: int, where: str) -> None:
     _names(sc.get("feature_names", ()), F, "scaler feature_names", where, allow_empty=True)
 
 
+#: Optimiser state entries keyed by name rather than by parameter: ``TrainGDX``'s and ``TrainSCG``'s
+#: own (loss, step counts, search direction), checked by the optimiser when it loads them.
+OPTIMIZER_OWN_STATE = ("gdx", "scg")
+
+
 def _check_optimizer(opt, state: dict, param_names: list, where: str) -> None:
     """The optimiser's per-parameter tensors (a resume loads them) have their parameter's shape."""
     if opt is None:
@@ -359,6 +364,8 @@ def _check_optimizer(opt, state: dict, param_names: list, where: str) -> None:
     if not isinstance(opt, dict) or not isinstance(opt.get("state", {}), dict):
         raise ValueError(f"{where}: optimizer must be an optimiser state dict")
     for idx, entry in opt.get("state", {}).items():
+        if idx in OPTIMIZER_OWN_STATE and isinstance(entry, dict):  # traingdx's / trainscg's own, not a parameter's
+            continue
         if not isinstance(idx, int) or not 0 <= idx < len(param_names) or not isinstance(entry, dict):
             raise ValueError(f"{where}: optimizer state has an entry {idx!r} for no parameter of the model"[:300])
         shape = state[param_names[idx]].shape

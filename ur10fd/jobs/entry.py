@@ -540,8 +540,10 @@ def preflight(prog: str, args: list[str], config_name: str, check: Callable[[Dic
 def _values(ov) -> list:
     from hydra.errors import HydraException
 
-    try:
-        return list(ov.sweep_iterator()) if ov.is_sweep_override() else [ov.value()]
+    from hydra.core.override_parser.types import Override
+
+    try:  # a sweep's elements as plain values ('a','b' are QuotedStrings until converted)
+        return [Override._convert_value(v) for v in ov.sweep_iterator()] if ov.is_sweep_override() else [ov.value()]
     except HydraException as exc:  # e.g. interval(50,800): a sweeper's search space, not a list of values
         raise ValueError(f"{ov.input_line}: {str(exc).splitlines()[0]} (ur10fd checks sweeps of listed values: "
                          "freq=50,200,800)") from None

@@ -1,0 +1,4 @@
+- experiment=table_v_seed
+- freq=50
+- fault_deg=0.5
+- seed=11

@@ -1,0 +1,4 @@
+- experiment=table_v_seed
+- freq=800
+- fault_deg=0.5
+- seed=13

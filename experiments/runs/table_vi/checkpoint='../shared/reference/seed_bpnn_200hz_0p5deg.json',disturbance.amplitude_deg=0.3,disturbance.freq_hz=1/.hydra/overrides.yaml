@@ -1,3 +1,0 @@
-- checkpoint='../shared/reference/seed_bpnn_200hz_0p5deg.json'
-- disturbance.amplitude_deg=0.3
-- disturbance.freq_hz=1

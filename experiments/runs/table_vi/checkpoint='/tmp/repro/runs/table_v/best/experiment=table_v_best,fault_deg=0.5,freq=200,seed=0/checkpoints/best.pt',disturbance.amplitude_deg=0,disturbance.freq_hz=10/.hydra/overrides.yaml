@@ -1,0 +1,3 @@
+- checkpoint='/tmp/repro/runs/table_v/best/experiment=table_v_best,fault_deg=0.5,freq=200,seed=0/checkpoints/best.pt'
+- disturbance.amplitude_deg=0
+- disturbance.freq_hz=10

@@ -1,3 +1,0 @@
-- checkpoint='experiments/runs/table_v/adam/experiment=table_v_adam,fault_deg=0.5,freq=200,seed=0/checkpoints/best.pt'
-- disturbance.amplitude_deg=0.1
-- disturbance.freq_hz=3

@@ -1,3 +1,0 @@
-- checkpoint='experiments/runs/table_v/seed/experiment=table_v_seed,fault_deg=0.5,freq=200,seed=2/checkpoints/best.pt'
-- disturbance.amplitude_deg=0
-- disturbance.freq_hz=1

@@ -1,0 +1,3 @@
+- checkpoint='study'
+- disturbance.amplitude_deg=0.1
+- disturbance.freq_hz=1

@@ -1,0 +1,3 @@
+- checkpoint='study'
+- disturbance.amplitude_deg=0.3
+- disturbance.freq_hz=10

@@ -1,0 +1,4 @@
+- experiment=seed_patternnet
+- freq=50
+- fault_deg=0.1
+- seed=12

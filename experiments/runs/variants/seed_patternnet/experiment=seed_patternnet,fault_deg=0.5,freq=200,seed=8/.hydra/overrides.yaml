@@ -1,0 +1,4 @@
+- experiment=seed_patternnet
+- freq=200
+- fault_deg=0.5
+- seed=8

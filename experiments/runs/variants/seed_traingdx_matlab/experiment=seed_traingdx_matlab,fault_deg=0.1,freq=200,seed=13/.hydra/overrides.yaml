@@ -1,0 +1,4 @@
+- experiment=seed_traingdx_matlab
+- freq=200
+- fault_deg=0.1
+- seed=13

@@ -1,0 +1,4 @@
+- experiment=seed_traingdx_matlab
+- freq=800
+- fault_deg=0.1
+- seed=4
