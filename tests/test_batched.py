@@ -6,6 +6,9 @@ import copy
 
 import pytest
 import torch
+from batched_data import N_TRAIN, N_VAL  # noqa: F401
+from batched_data import flat as _flat
+from batched_data import member_data as _data
 
 from ur10fd.learn import batched
 from ur10fd.learn.batched import (
@@ -33,7 +36,6 @@ def _one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
-N_TRAIN, N_VAL = 240, 60
 
 
 def _members(seeds=SEEDS, dtype=torch.float64, **kw):
@@ -42,19 +44,6 @@ def _members(seeds=SEEDS, dtype=torch.float64, **kw):
         torch.manual_seed(s)  # as the training job: the model is built right after torch.manual_seed(cfg.seed)
         out.append(build_model("bpnn", 6, 7, **kw).to(dtype))
     return out
-
-
-def _data(k: int):
-    """Member k's own small learnable data set (float32, as FixedBatches keeps it)."""
-    g = torch.Generator().manual_seed(100 + k)
-    A = torch.randn(6, 7, generator=g)
-    X = torch.rand(N_TRAIN + N_VAL, 6, generator=g)
-    y = (X @ A + 0.3 * torch.randn(N_TRAIN + N_VAL, 7, generator=g)).argmax(1)
-    return X[:N_TRAIN], y[:N_TRAIN], X[N_TRAIN:], y[N_TRAIN:]
-
-
-def _flat(model) -> torch.Tensor:
-    return torch.cat([p.detach().reshape(-1) for p in model.parameters()])
 
 
 def _alone(member, optimizer, k: int, epochs: int, batch_size):

@@ -14,6 +14,9 @@ import copy
 
 import pytest
 import torch
+from batched_data import N_TRAIN, N_VAL  # noqa: F401
+from batched_data import flat as _flat
+from batched_data import member_data as _data
 
 from ur10fd.learn.batched import BatchedFeedForward
 from ur10fd.learn.batched_scg import BatchedTrainSCG
@@ -27,7 +30,6 @@ pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.script_method` is dep
 
 SEEDS = (0, 1, 2, 3)
 INITS = ("torch", "torch", "torch", "nguyen_widrow")  # the last member as MATLAB's initnw
-N_TRAIN, N_VAL = 240, 60
 BRANCHES = ("probe", "nonpositive", "success", "failure", "restart", "lowered", "raised")
 
 
@@ -45,19 +47,6 @@ def _members(dtype=torch.float64, seeds=SEEDS):
         torch.manual_seed(s)  # as the training job: the model is built right after torch.manual_seed(cfg.seed)
         out.append(build_model("bpnn", 6, 7, init=init).to(dtype))
     return out
-
-
-def _data(k: int):
-    """Member k's own small learnable data set (float32, as FixedBatches keeps it)."""
-    g = torch.Generator().manual_seed(100 + k)
-    A = torch.randn(6, 7, generator=g)
-    X = torch.rand(N_TRAIN + N_VAL, 6, generator=g)
-    y = (X @ A + 0.3 * torch.randn(N_TRAIN + N_VAL, 7, generator=g)).argmax(1)
-    return X[:N_TRAIN], y[:N_TRAIN], X[N_TRAIN:], y[N_TRAIN:]
-
-
-def _flat(model) -> torch.Tensor:
-    return torch.cat([p.detach().reshape(-1) for p in model.parameters()])
 
 
 def _stacked(n: int = 4):

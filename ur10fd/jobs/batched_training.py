@@ -190,7 +190,7 @@ def fit_group(jobs: Sequence, *, compile: bool = False, fast_tanh: bool = False,
         if _is_marker(m.trainer.best_model_state):
             _load_row(m, best[m.k])
             m.trainer.best_model_state = copy.deepcopy(m.job.learner.model.state_dict())
-        _sync(model, opt, m, with_optimiser=True)
+        _sync(model, opt, m)
 
     for m in members:
         saver, payload = m.job.saver, m.job.saver.payload
@@ -351,12 +351,11 @@ def _load_row(m: _Member, row: torch.Tensor) -> None:
     torch.nn.utils.vector_to_parameters(row.clone(), m.job.learner.model.parameters())
 
 
-def _sync(model: BatchedFeedForward, opt, m: _Member, with_optimiser: bool) -> None:
-    """Member k's weights (and optimiser state) into its own model (optimiser): what its
+def _sync(model: BatchedFeedForward, opt, m: _Member) -> None:
+    """Member k's weights and optimiser state into its own model and optimiser: what its
     checkpoint writer reads."""
     _load_row(m, model.flat[m.k])
-    if with_optimiser:
-        m.job.learner.optimizer.load_state_dict(opt.member_state_dict(m.k))
+    m.job.learner.optimizer.load_state_dict(opt.member_state_dict(m.k))
 
 
 # ---- the launcher's side: a sweep's jobs as groups (hydra_plugins.ur10fd_batched_launcher) --------

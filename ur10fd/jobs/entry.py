@@ -466,7 +466,7 @@ def _run(prog, work, closing, out_dir: Path, overrides: list, multirun: bool, st
         result = work(out_dir, overrides)
     except Interrupted as exc:
         stop.closing = True  # a third signal cannot cut the record short
-        _interrupted(prog, exc, out_dir, overrides)
+        interrupted(prog, exc, out_dir, overrides)
         sys.exit(128 + exc.signum)
     except Exception as exc:  # noqa: BLE001 - the job boundary: record it, keep the sweep alive
         failed(prog, exc, out_dir, overrides, multirun)
@@ -496,11 +496,6 @@ def failed(prog: str, exc: BaseException, out_dir: Path, overrides: list, multir
 
 
 def interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> None:
-    """``error.json`` and the one line of an interrupted job (:func:`_interrupted`)."""
-    _interrupted(prog, exc, out_dir, overrides)
-
-
-def _interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> None:
     """``error.json`` and the one line of an interrupted job."""
     name = signal.Signals(exc.signum).name
     if exc.epoch is None:

@@ -326,22 +326,14 @@ def plant_motions(plant: Plant, trajectory: Trajectory, sample_hz: float, n_moti
             joints = torch.zeros(plant.dof, dtype=torch.bool)
             if labels[-1]:
                 joints[labels[-1] - 1] = True
-        N = t.shape[0]
-        k = 0
-        if onset_prob > 0:
-            coin = float(torch.rand((), generator=g, dtype=torch.float64))
-            k_on = int(torch.randint(1, max(N, 2), (), generator=g))
-            if coin < onset_prob:
-                k = min(k_on, N - 1)
-        faulty = joints.expand(N, plant.dof) & (torch.arange(N) >= k)[:, None]
-        s = plant.run(t, q, faulty, g)
-        X.append(feats.compute(s.q_cmd_rad, s.pose, plant.robot).to(torch.float64))
+        s, x = _run_faulted(plant, feats, t, q, joints, onset_prob, g)
+        X.append(x)
         masks.append(s.mask)
         ts.append(s.t_s)
         qs.append(s.q_cmd_rad)
         offs.append(torch.rad2deg(s.q_true_rad - q))
         acts = s.mask.any(1).nonzero()  # the first faulty sample (the fault kind's onset_s acts too)
-        onsets.append(int(acts[0]) if len(acts) else N)
+        onsets.append(int(acts[0]) if len(acts) else t.shape[0])
     return MotionSet(X, masks, ts, qs, offs, torch.tensor(labels, dtype=torch.int64),
                      torch.tensor(onsets, dtype=torch.int64), feats.feature_names(plant.dof), class_names(plant.dof))
 
@@ -380,24 +372,16 @@ def plant_runs(plant: Plant, trajectory: Trajectory, sample_hz: float, n_motions
     for m in range(n):
         traj = _fresh_motion(trajectory, g) if fresh else trajectory
         t, q = traj.sample(sample_hz)
-        N = t.shape[0]
         for joints in masks:
-            k = 0
-            if onset_prob > 0:
-                coin = float(torch.rand((), generator=g, dtype=torch.float64))
-                k_on = int(torch.randint(1, max(N, 2), (), generator=g))
-                if coin < onset_prob:
-                    k = min(k_on, N - 1)
-            faulty = joints.expand(N, plant.dof) & (torch.arange(N) >= k)[:, None]
-            s = plant.run(t, q, faulty, g)
-            out["X"].append(feats.compute(s.q_cmd_rad, s.pose, plant.robot).to(torch.float64))
+            s, x = _run_faulted(plant, feats, t, q, joints, onset_prob, g)
+            out["X"].append(x)
             out["mask"].append(s.mask)
             out["t_s"].append(s.t_s)
             out["q_cmd_rad"].append(s.q_cmd_rad)
             out["offset_deg"].append(torch.rad2deg(s.q_true_rad - q))
             labels.append(int(joints.sum()) if multi else int(label_from_mask(joints[None])[0]))
             acts = s.mask.any(1).nonzero()
-            onsets.append(int(acts[0]) if len(acts) else N)
+            onsets.append(int(acts[0]) if len(acts) else t.shape[0])
             groups.append(m)
     return MotionSet(out["X"], out["mask"], out["t_s"], out["q_cmd_rad"], out["offset_deg"],
                      torch.tensor(labels, dtype=torch.int64), torch.tensor(onsets, dtype=torch.int64),
@@ -677,3 +661,19 @@ def window_count(lengths: Sequence[int], window: int, stride: int = 1) -> int:
     """How many windows :func:`window_starts` cuts from motions of ``lengths``."""
     window, stride = _window(window), _checks.integer("stride", stride, 1, MAX_WINDOW)
     return sum((int(n) - window) // stride + 1 for n in lengths if int(n) >= window)
+
+
+def _run_faulted(plant, feats, t: torch.Tensor, q: torch.Tensor, joints: torch.Tensor, onset_prob: float,
+                 g: torch.Generator):
+    """One plant call along a motion with ``joints`` (dof,) faulty from the start or, with
+    probability ``onset_prob``, from a random sample on: the samples and their raw features
+    (float64). Draws the onset's two numbers only when ``onset_prob > 0``."""
+    N, k = t.shape[0], 0
+    if onset_prob > 0:
+        coin = float(torch.rand((), generator=g, dtype=torch.float64))
+        k_on = int(torch.randint(1, max(N, 2), (), generator=g))
+        if coin < onset_prob:
+            k = min(k_on, N - 1)
+    faulty = joints.expand(N, plant.dof) & (torch.arange(N) >= k)[:, None]
+    s = plant.run(t, q, faulty, g)
+    return s, feats.compute(s.q_cmd_rad, s.pose, plant.robot).to(torch.float64)

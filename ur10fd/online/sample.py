@@ -85,6 +85,21 @@ def _affine_scaler(scaler) -> Optional[tuple[np.ndarray, np.ndarray, Optional[tu
 
 #: Entries of a folded constant at most this large are rounding residue of an exact zero (as in
 #: ur10fd.sim.fk); the compiled chain skips them (a pose changes by less than 1e-15).
+def check_motion(robot, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The start-up checks' samples: ``n`` random commanded joints (float64), their nominal
+    poses and measured poses off them in the base frame (a few mm, up to about a degree)."""
+    from ur10fd.sim.rotations import rotvec_to_matrix
+
+    g = torch.Generator().manual_seed(1)
+    q = (torch.rand(n, robot.dof, generator=g, dtype=torch.float64) - 0.5) * 2 * math.pi
+    nominal = robot.fk(q)
+    delta = torch.zeros(n, 4, 4, dtype=torch.float64)
+    delta[:, :3, :3] = rotvec_to_matrix((torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.03)
+    delta[:, :3, 3] = (torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.01
+    delta[:, 3, 3] = 1.0
+    return q, nominal, delta @ nominal
+
+
 class SampleDiagnoser:
     """Pose -> features -> the training scaler -> network -> posteriors, for one sample.
     ``__call__(pose (4, 4), nominal=None, q_cmd=None)`` returns ``(posteriors (C,), features (F,),
@@ -288,16 +303,7 @@ class SampleDiagnoser:
         robot = self._check_robot()
         if robot is None:
             return
-        from ur10fd.sim.rotations import rotvec_to_matrix
-
-        g = torch.Generator().manual_seed(1)
-        q = (torch.rand(n, robot.dof, generator=g, dtype=torch.float64) - 0.5) * 2 * math.pi
-        nominal = robot.fk(q)
-        delta = torch.zeros(n, 4, 4, dtype=torch.float64)
-        delta[:, :3, :3] = rotvec_to_matrix((torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.03)
-        delta[:, :3, 3] = (torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.01
-        delta[:, 3, 3] = 1.0
-        T = delta @ nominal  # measured: off the nominal pose in the base frame
+        q, nominal, T = check_motion(robot, n)
         with torch.no_grad():
             X = self.features(T, nominal, q)
             ref = torch.softmax(self.diagnoser.model(self.diagnoser.scaler(X).to(self.dtype)), -1).to(torch.float64)

@@ -80,18 +80,22 @@ def run_stream(source, diag: SampleDiagnoser, decision: Optional[DecisionLogic],
     return tr
 
 
+def _pace(start_ns: int, t_s: float) -> None:
+    """Sleep until sample time ``t_s`` of a paced run that started at ``start_ns``. (A paced loop
+    runs each sample on caches that other processes used while it slept: expect 3-5x the
+    per-sample time of the free-running loop.)"""
+    wait = start_ns + int(t_s * 1e9) - time.perf_counter_ns()
+    if wait > 0:
+        time.sleep(wait / 1e9)
+
+
 def _loop(source, diag, decision, tr: Trace, realtime: bool, on_sample, start: int) -> None:
     clock = time.perf_counter_ns
     t_stamps, n, late = tr.t_s, tr.t_s.shape[0], 0
     with_q = diag.features.needs_q_cmd or diag.features.needs_nominal  # residual kinds: the commanded joints too
     for k in range(n):
         if realtime:
-            # a paced loop runs each sample on caches that other processes used while it slept:
-            # expect 3-5x the per-sample time of the free-running loop
-            due = start + int(t_stamps[k] * 1e9)
-            wait = due - clock()
-            if wait > 0:
-                time.sleep(wait / 1e9)
+            _pace(start, t_stamps[k])
         a = clock()
         t, q_cmd, pose, nominal = source.step(k)
         b = clock()
@@ -187,10 +191,7 @@ def _loop_answers(source, diag, decision, joints, tr: Trace, realtime: bool, on_
     pred = d = NO_FAULT
     for k in range(n):
         if realtime:
-            due = start + int(t_stamps[k] * 1e9)
-            wait = due - clock()
-            if wait > 0:
-                time.sleep(wait / 1e9)
+            _pace(start, t_stamps[k])
         a = clock()
         t, q_cmd, pose, nominal = source.step(k)
         b = clock()

@@ -23,7 +23,7 @@ from ur10fd.io.checkpoint import Diagnoser
 from ur10fd.learn.features import FeatureKind, get_features
 from ur10fd.learn.tasks import FaultClass, FaultHeads, FaultMultilabel, FaultSize
 from ur10fd.online.npstream import TorchStep, numpy_step
-from ur10fd.online.sample import FAST_FEATURES, SampleDiagnoser, _affine_scaler
+from ur10fd.online.sample import FAST_FEATURES, SampleDiagnoser, _affine_scaler, check_motion
 from ur10fd.sim.fk import compile_chain
 from ur10fd.sim.kinematics import Robot
 
@@ -219,16 +219,7 @@ class StreamDiagnoser(SampleDiagnoser):
         robot = self._check_robot()
         if robot is None:
             return
-        from ur10fd.sim.rotations import rotvec_to_matrix
-
-        g = torch.Generator().manual_seed(1)
-        q = (torch.rand(n, robot.dof, generator=g, dtype=torch.float64) - 0.5) * 2 * math.pi
-        nominal = robot.fk(q)
-        delta = torch.zeros(n, 4, 4, dtype=torch.float64)
-        delta[:, :3, :3] = rotvec_to_matrix((torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.03)
-        delta[:, :3, 3] = (torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * 0.01
-        delta[:, 3, 3] = 1.0
-        T = delta @ nominal
+        q, nominal, T = check_motion(robot, n)
         with torch.no_grad():
             X = self.features(T, nominal, q)
         ref = self.batched(X)
