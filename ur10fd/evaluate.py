@@ -31,12 +31,21 @@ def main(cfg: DictConfig) -> float:
         m, s = result["metrics"], result["scenario"]
         where = f"{result['test_set']} ({result['n_motions']} motions)" if result.get("test_set") else "its motion"
         window = f", window {result['window']}" if result.get("window", 1) > 1 else ""
-        return (f"{result['checkpoint']} on {where}, {s['freq']:g} Hz, fault {s['fault_text']}, {s['measurement_text']}"
-                f"{window}: accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on {m['n_samples']} samples "
-                f"-> {out_dir}")
+        head = f"{result['checkpoint']} on {where}, {s['freq']:g} Hz, fault {s['fault_text']}, {s['measurement_text']}{window}"
+        if result.get("task", "fault_class") == "fault_class":
+            return (f"{head}: accuracy {100 * m['accuracy']:.2f} %, macro AUC {100 * m['auroc']:.2f} % on "
+                    f"{m['n_samples']} samples -> {out_dir}")
+        from ur10fd.learn.tasks import TASKS
+
+        keys = TASKS.get(result["task"]).summary_keys
+        scores = ", ".join(f"{k} {m[k]:.4g}" for k in keys if isinstance(m.get(k), (int, float)))
+        return f"{head}: task {result['task']}: {scores} -> {out_dir}"
 
     result = run_job("ur10fd.evaluate", lambda out, ov: jobs.evaluate(cfg, out, ov), closing)
-    return float("nan") if result is None else float(result["metrics"]["accuracy"])
+    if result is None:
+        return float("nan")
+    m = result["metrics"]
+    return float(m.get("accuracy", m.get("exact_match", m.get("mae_deg", float("nan")))))
 
 
 if __name__ == "__main__":

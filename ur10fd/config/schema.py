@@ -102,8 +102,24 @@ class EvalConfig(ScenarioConfig):
     test_motions: int = 10  # motions in test_set (heldout_random, shifted_study)
     test_seed: int = 0  # which motions of the set (0..9999)
     window: int = 1  # samples a decision sees: the causal window k-window+1..k of one motion; scored where it is full
+    baseline: BaselineOptions = field(default_factory=lambda: BaselineOptions())  # checkpoint=bayes / ls options
     figures: bool = True
     overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
+
+
+@dataclass
+class BaselineOptions:
+    """``baseline.*`` of an evaluation of ``checkpoint=bayes`` / ``ls``: the options the scenario
+    does not set (it sets the noise, the window and the fault size); null: the baseline's default
+    (ur10fd.learn.baselines.Bayes / LeastSquares)."""
+
+    task: Optional[str] = None  # the task a baseline's answers are scored as: fault_class (default) | fault_multilabel | fault_size | fault_heads
+    joints: Optional[str] = None  # ls: one (one faulty joint at most) | all (every joint's offset fitted together)
+    gauss_newton_iters: Optional[int] = None  # ls: Gauss-Newton refinements with the true kinematics (0..)
+    threshold_deg: Optional[float] = None  # ls: |offset| from which a joint is called faulty (default: half the fault size)
+    offset_prior_deg: Optional[float] = None  # ls joints=all: the per-joint Gaussian prior's sigma, deg
+    max_faulty: Optional[int] = None  # bayes: the most faulty joints a hypothesis holds (1: the study's classes)
+    no_fault_prior: Optional[float] = None  # bayes: the prior probability of no fault (default uniform)
 
 
 @dataclass

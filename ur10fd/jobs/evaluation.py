@@ -13,12 +13,13 @@ import dataclasses
 import time
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Sequence
+import math
+from typing import Optional, Sequence
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ur10fd import __version__
+from ur10fd import __version__, _checks
 from ur10fd.config.build import FAULT_KNOBS, build_robot, build_scenario, check_memory, sync_fault_knobs, upgrade_config
 from ur10fd.config.components import SCENARIO_GROUPS, build
 from ur10fd.config.compose import compose_config
@@ -119,6 +120,10 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         raise ValueError(f"trajectory= is not allowed with test_set={cfg.test_set}: the test set brings its own "
                          "motions (drop trajectory.*, or drop test_set= to score that trajectory)")
     plain = baseline or diag.returns_posteriors  # a per-sample classifier's posteriors (the study's)
+    options = {k: v for k, v in to_plain(cfg.baseline).items() if v is not None}
+    if options and not baseline:
+        raise ValueError(f"baseline.{sorted(options)[0]} is not allowed: baseline.* are the options of "
+                         f"checkpoint=bayes / ls, not of {cfg.checkpoint}")
     if not plain and cfg.window != 1:
         raise ValueError(f"window={cfg.window} is not allowed for {diag.source}: {_what(diag)}; window= sums a "
                          "per-sample fault_class model's posteriors over time (drop window=)")
@@ -127,7 +132,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     sc = build_scenario(scen)
     robot = sc.robot
     if baseline:
-        diag = build_baseline(cfg.checkpoint, scen, robot, cfg.window)
+        diag = build_baseline(cfg.checkpoint, scen, robot, cfg.window, {k: v for k, v in options.items() if k != "task"})
     else:
         check_servable(diag, scen, robot)
         if diag.sequence and float(scen.freq) != diag.sample_hz:
@@ -139,8 +144,14 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         if cfg.test_set is not None and scen.onset_s >= m.duration_s:
             raise ValueError(f"onset_s={scen.onset_s:g} is not allowed: a motion of test_set={cfg.test_set} lasts "
                              f"{m.duration_s:g} s; the fault would never act")
-    task = build("task", scen.task)
+    if baseline and "task" in options:
+        from ur10fd.learn.tasks import TASKS
+
+        task = TASKS.build(_checks.one_of("baseline.task", options.pop("task"), tuple(TASKS.names())))
+    else:
+        task = build("task", scen.task)
     n_motions = len(motions)
+    rows = None
     if cfg.split == "test" and not plain and diag.sequence:
         logits, Y, n_motions = _sequence_test_split(diag, scen, sc, task)
     elif cfg.split == "test" and not plain:
@@ -158,13 +169,14 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         logits = windows.log_posteriors(diag.diagnose(s.q_cmd_rad[idx], s.pose[idx], s.t_s[idx]))
         Y = task.targets(s.mask[idx])
     else:
-        logits, Y, Q = score_motions(diag, sc.plant(), motions, sc.sample_hz, cfg.window, int(scen.seed), task,
-                                     native_window=baseline)
+        logits, Y, Q, rows = score_motions(diag, sc.plant(), motions, sc.sample_hz, cfg.window, int(scen.seed), task,
+                                           native_window=baseline)
     if logits.shape[0] == 0:
         raise ValueError(f"window={cfg.window} is not allowed here: it is longer than every run "
                          f"(at freq={scen.freq:g} Hz), so no sample has a full window")
     check_finite_logits(logits, diag.source)
     m = task.scores(logits, Y)
+    timing = by_time(task, logits, Y, rows, float(scen.onset_s)) if rows is not None else None
     names = task.output_names(robot.dof)
     classifier = task.name == "fault_class"
     result = {
@@ -188,6 +200,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         "class_names": names,
         **({} if cfg.split == "test" or Y.ndim != 1 or not classifier
            else {"by_conditioning": by_conditioning(robot, Q, logits, Y)}),
+        **({} if timing is None else {"by_time": timing}),
         "trained_on": None if getattr(diag, "config", None) is None else {k: diag.config.get(k) for k in
                                                         ("freq", "fault_deg", "disturbance", "seed", "tag")},
         "config": to_plain(cfg),
@@ -231,10 +244,13 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
     over each whole run (a sequence model causally from the run's first sample) and the task's
     targets (``targets_from`` the samples: masks and offsets), every sample; with a multi-joint
     fault kind the runs are every faulty-joint subset it can draw (:func:`ur10fd.learn.data.run_masks`)."""
-    if not (getattr(diag, "returns_posteriors", True)):
+    if not getattr(diag, "returns_posteriors", True):
         return _score_outputs(diag, plant, motions, sample_hz, seed, task)
+    if native_window and (task.name != "fault_class" or run_masks(plant).shape[0] != plant.dof + 1
+                          or getattr(diag, "joints", "one") == "all" or getattr(diag, "max_faulty", 1) != 1):
+        return _score_outputs(diag, plant, motions, sample_hz, seed, task, window=window)
     masks = class_masks(plant.dof)
-    out, targets, q_kept = [], [], []
+    out, targets, q_kept, rows = [], [], [], _Rows()
     for i, motion in enumerate(motions):
         g = torch.Generator().manual_seed(seed * 1_000_003 + i)
         for c in range(masks.shape[0]):  # one plant call per run: a fault drawn per motion holds for the run
@@ -246,20 +262,119 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
             out.append(logp[keep])
             targets.append(task.targets(s.mask[keep]))
             q_kept.append(s.q_cmd_rad[keep])
-    return torch.cat(out), torch.cat(targets), torch.cat(q_kept)
+            rows.add(s.t_s, keep)
+    return torch.cat(out), torch.cat(targets), torch.cat(q_kept), rows.done()
 
 
-def _score_outputs(diag, plant, motions, sample_hz: float, seed: int, task):
+def _score_outputs(diag, plant, motions, sample_hz: float, seed: int, task, window: int = 1):
+    """Every run's outputs in the task's form: a model's raw outputs over the whole run, or a
+    baseline's named ``results`` encoded for the task (:meth:`ur10fd.learn.tasks.Task.encode`),
+    scored where its window is full."""
     masks = run_masks(plant)
-    out, targets, q_kept = [], [], []
+    baseline = hasattr(diag, "results") and not hasattr(diag, "outputs")
+    out, targets, q_kept, rows = [], [], [], _Rows()
     for i, motion in enumerate(motions):
         g = torch.Generator().manual_seed(seed * 1_000_003 + i)
         for c in range(masks.shape[0]):
             s = plant.along(motion, sample_hz, masks[c:c + 1], g)
-            out.append(diag.outputs(s.q_cmd_rad, s.pose, s.t_s))
-            targets.append(task.targets_from(s))
-            q_kept.append(s.q_cmd_rad)
-    return torch.cat(out), torch.cat(targets), torch.cat(q_kept)
+            keep = windows.full_windows(len(s), window)
+            if baseline:
+                out.append(task.encode(diag.results(s.q_cmd_rad, s.pose, s.t_s))[keep])
+            else:
+                out.append(diag.outputs(s.q_cmd_rad, s.pose, s.t_s)[keep])
+            targets.append(task.targets_from(s)[keep])
+            q_kept.append(s.q_cmd_rad[keep])
+            rows.add(s.t_s, keep)
+    return torch.cat(out), torch.cat(targets), torch.cat(q_kept), rows.done()
+
+
+class _Rows:
+    """Where each scored row sits: its run, its sample count since the run's first sample
+    (1-based: the k-th sample has seen k samples) and its time."""
+
+    def __init__(self):
+        self.run, self.k, self.t_s = [], [], []
+
+    def add(self, t_s: torch.Tensor, keep: torch.Tensor) -> None:
+        n = int(keep.sum()) if keep.dtype == torch.bool else len(keep)
+        self.run.append(torch.full((n,), len(self.run), dtype=torch.int64))
+        self.k.append((torch.arange(len(t_s)) + 1)[keep])
+        self.t_s.append(t_s.to(torch.float64)[keep])
+
+    def done(self) -> SimpleNamespace:
+        cat = (lambda x: torch.cat(x) if x else torch.zeros(0))
+        return SimpleNamespace(run=cat(self.run), k=cat(self.k), t_s=cat(self.t_s))
+
+
+#: The sample counts k at which ``by_time`` reports the accuracy (the rows that have seen exactly k samples).
+SAMPLE_COUNTS = (1, 2, 3, 5, 10, 20, 50, 100, 200)
+#: ``by_time``'s accuracy over every row that has seen at least this many samples.
+FROM_K = 10
+
+
+def by_time(task, logits: torch.Tensor, Y: torch.Tensor, rows, onset_s: float) -> Optional[dict]:
+    """A classifier's accuracy by how much of its run a decision has seen, and its detection
+    delays after a fault's onset (metrics.json's ``by_time``; None for the other tasks):
+
+    - ``accuracy_at``: {str(k): accuracy of the rows that have seen exactly k samples of their run}
+      for the k of :data:`SAMPLE_COUNTS` that have rows; ``accuracy_from_k``: over the rows with
+      k >= :data:`FROM_K`;
+    - with ``onset_s`` > 0 (the faulty runs are healthy before it): ``detection``, over the
+      faulty runs, the delay (s) from the run's first faulty sample to its first decision naming
+      the faulty joint (``first``) and to the decision that stays right to the run's end
+      (``settled``): median, 90th percentile and the runs never detected; and the false alarms, the
+      share of the healthy samples before an onset decided faulty."""
+    if task.name != "fault_class" or Y.ndim != 1 or logits.shape[0] == 0:
+        return None
+    right = logits.argmax(-1) == Y
+    out = {"accuracy_at": {str(k): float(right[rows.k == k].double().mean()) for k in SAMPLE_COUNTS
+                           if bool((rows.k == k).any())},
+           "n_at": {str(k): int((rows.k == k).sum()) for k in SAMPLE_COUNTS if bool((rows.k == k).any())},
+           "from_k": FROM_K,
+           "accuracy_from_k": float(right[rows.k >= FROM_K].double().mean()) if bool((rows.k >= FROM_K).any())
+           else float("nan")}
+    if onset_s > 0:
+        out["detection"] = detection_delays(logits.argmax(-1), Y, rows)
+    return out
+
+
+def detection_delays(pred: torch.Tensor, Y: torch.Tensor, rows) -> dict:
+    """See :func:`by_time`: per faulty run (one whose labels turn non-zero), the delays (s) to the
+    first right decision and to the settled one; false alarms before the onsets."""
+    first, settled, missed, n_runs = [], [], 0, 0
+    healthy_before, alarms = 0, 0
+    for r in torch.unique(rows.run).tolist():
+        idx = torch.nonzero(rows.run == r).flatten()
+        y, p, t = Y[idx], pred[idx], rows.t_s[idx]
+        faulty = torch.nonzero(y != 0).flatten()
+        before = y == 0 if len(faulty) == 0 else torch.arange(len(y)) < int(faulty[0])
+        healthy_before += int(before.sum()) if len(faulty) else 0
+        alarms += int((p[before] != 0).sum()) if len(faulty) else 0
+        if len(faulty) == 0:
+            continue
+        n_runs += 1
+        on = int(faulty[0])
+        ok = (p == y) & (torch.arange(len(y)) >= on)
+        hits = torch.nonzero(ok).flatten()
+        if len(hits) == 0:
+            missed += 1
+            continue
+        first.append(float(t[int(hits[0])] - t[on]))
+        wrong = torch.nonzero(~ok[on:]).flatten()
+        settled.append(float(t[on + int(wrong[-1]) + 1] - t[on]) if len(wrong) and on + int(wrong[-1]) + 1 < len(y)
+                       else (0.0 if len(wrong) == 0 else math.inf))
+
+    def stats(x):
+        if not x:
+            return {"median_s": float("nan"), "p90_s": float("nan")}
+        v = torch.tensor(x, dtype=torch.float64)
+        return {"median_s": float(v.quantile(0.5)), "p90_s": float(v.quantile(0.9))}
+
+    return {"n_faulty_runs": n_runs, "missed": missed, "first": stats(first),
+            "settled": stats([x for x in settled if math.isfinite(x)]),
+            "never_settled": sum(1 for x in settled if not math.isfinite(x)),
+            "false_alarm_rate": alarms / healthy_before if healthy_before else float("nan"),
+            "n_healthy_before_onset": healthy_before}
 
 
 def by_conditioning(robot, q_cmd_rad: torch.Tensor, logits: torch.Tensor, y: torch.Tensor, bins: int = 5) -> dict:
@@ -282,7 +397,7 @@ def is_baseline(name) -> bool:
     return isinstance(name, str) and name in BASELINES
 
 
-def build_baseline(name: str, scen: DictConfig, robot, window: int):
+def build_baseline(name: str, scen: DictConfig, robot, window: int, options=None):
     """A model-based baseline for the scenario: it knows the arm, the noise and (``bayes``) the
     fault size the scenario simulates; a scenario it cannot know exactly is refused in one line."""
     from ur10fd.learn.baselines import make_baseline
@@ -292,6 +407,10 @@ def build_baseline(name: str, scen: DictConfig, robot, window: int):
         raise ValueError(f"checkpoint={name} window={window} with fault.per=sample is not allowed: the fault's sign is "
                          "drawn per sample, a baseline's window assumes one fault over it; give fault.per=motion")
     params = {"position_mm": noise[0], "orientation_deg": noise[1], "window": window}
+    options = dict(options or {})
+    for key in options:
+        if key in params or key == "fault_deg":
+            raise ValueError(f"baseline.{key} is not allowed: the scenario sets it (measurement.*, window=, the fault's size)")
     if name == "bayes":
         params["fault_deg"] = known_fault_size(scen.fault)
     else:  # ls: its no-fault threshold is half the fault size where that is known
@@ -299,7 +418,7 @@ def build_baseline(name: str, scen: DictConfig, robot, window: int):
             params["fault_deg"] = known_fault_size(scen.fault)
         except ValueError:
             pass
-    return make_baseline(name, robot, **params)
+    return make_baseline(name, robot, **params, **options)
 
 
 def measurement_noise(node) -> tuple[float, float]:
@@ -338,7 +457,13 @@ def known_fault_size(node) -> float:
             raise ValueError(f"checkpoint=bayes knows one constant fault size: give fault.size_deg=[s, s] without "
                              f"disturbance, got size_deg={[lo, hi]}")
         return lo
-    raise ValueError(f"checkpoint=bayes knows constant offsets only (fault=offset or range), got fault={kind}")
+    if kind == "multi":
+        lo, hi = (float(v) for v in node.size_deg)
+        if lo != hi:
+            raise ValueError(f"checkpoint=bayes knows one constant fault size: give fault.size_deg=[s, s], got "
+                             f"size_deg={[lo, hi]}")
+        return lo
+    raise ValueError(f"checkpoint=bayes knows constant offsets only (fault=offset, range or multi), got fault={kind}")
 
 
 def check_finite_logits(logits: torch.Tensor, source: str) -> None:

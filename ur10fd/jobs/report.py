@@ -328,8 +328,9 @@ def copy_figures(train: list[dict], evals: list[dict], out: Path, protocol: str 
     return written
 
 
-#: What ``--only`` may name: the study's reproduction tables, or the any-motion study.
-REPORTS = ("study", "workspace")
+#: What ``--only`` may name: the study's reproduction tables, the any-motion study, the sequence
+#: model's study (temporal.md) or the several-faults study (multifault.md).
+REPORTS = ("study", "workspace", "temporal", "multifault")
 
 
 def write_report(runs: Path, out: Path, paper_path: Optional[Path] = DEFAULT_PAPER,
@@ -342,6 +343,15 @@ def write_report(runs: Path, out: Path, paper_path: Optional[Path] = DEFAULT_PAP
     train, evals = load_runs(runs)
     if not train and not evals:
         raise ValueError(f"no completed metrics.json below {str(runs)!r}")
+    if only in ("temporal", "multifault"):
+        from ur10fd.jobs.temporal_report import multifault_md, temporal_md
+
+        named = [e for e in evals if e.get("test_set")]
+        if not named:
+            raise ValueError(f"no evaluation over a test_set below {str(runs)!r}: nothing for {only}.md")
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"{only}.md").write_text((temporal_md if only == "temporal" else multifault_md)(named, train))
+        return [out / f"{only}.md"]
     # the any-motion study: evaluations over a named test set, and the workspace training runs
     ws_evals = [e for e in evals if e.get("test_set")]
     ws_train = [r for r in train if (r["config"].get("tag") or "") == "workspace"]
@@ -382,7 +392,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("experiments"), help="where the tables go (default: experiments)")
     ap.add_argument("--paper", type=Path, default=DEFAULT_PAPER, help="the study's tables (paper_tables.json)")
     ap.add_argument("--only", choices=REPORTS, default=None,
-                    help="only the study's tables (Tables V, VI ...) or only workspace.md")
+                    help="only the study's tables (Tables V, VI ...), or only workspace.md, temporal.md or multifault.md")
     args = ap.parse_args(argv)
     try:
         written = write_report(args.runs, args.out, args.paper, args.only)

@@ -28,6 +28,7 @@ from typing import Callable, Optional, Union
 import torch
 
 from ur10fd.registry import Registry
+from ur10fd.sim.jacobian import pose_jacobian
 from ur10fd.sim.rotations import zyx_euler_deg
 
 FEATURES: Registry = Registry("feature kind")
@@ -53,6 +54,7 @@ class FeatureKind:
     fn: Callable[[torch.Tensor, Optional[torch.Tensor], Optional[torch.Tensor]], torch.Tensor]
     needs_nominal: bool = False
     needs_q_cmd: bool = False
+    needs_robot: bool = False
 
     @property
     def per_dof(self) -> bool:
@@ -80,8 +82,9 @@ class FeatureKind:
         return len(self.names)
 
     def __call__(self, pose: torch.Tensor, nominal: Optional[torch.Tensor] = None,
-                 q_cmd: Optional[torch.Tensor] = None) -> torch.Tensor:
-        """pose (..., 4, 4) [, nominal (..., 4, 4), q_cmd (..., dof)] -> (..., F) in pose's dtype."""
+                 q_cmd: Optional[torch.Tensor] = None, robot=None) -> torch.Tensor:
+        """pose (..., 4, 4) [, nominal (..., 4, 4), q_cmd (..., dof)] -> (..., F) in pose's dtype;
+        ``robot``: the arm, for the kinds that need its Jacobian (``needs_robot``)."""
         if pose.ndim < 3 or pose.shape[-2:] != (4, 4):
             raise ValueError(f"pose must have shape (..., 4, 4), got {tuple(pose.shape)}")
         if self.needs_nominal:
@@ -95,6 +98,12 @@ class FeatureKind:
             if q_cmd.ndim != pose.ndim - 1 or q_cmd.shape[:-1] != pose.shape[:-2]:
                 raise ValueError(f"q_cmd has shape {tuple(q_cmd.shape)}; pose {tuple(pose.shape)} needs "
                                  f"{tuple(pose.shape[:-2])} + (dof,)")
+        if self.needs_robot:
+            if robot is None:
+                raise ValueError(f"feature kind {self.name!r} needs the robot (its pose Jacobian)")
+            if q_cmd.shape[-1] != robot.dof:
+                raise ValueError(f"q_cmd has {q_cmd.shape[-1]} joints but robot {robot.name!r} {robot.dof}")
+            return self.fn(pose, nominal, q_cmd, robot)
         return self.fn(pose, nominal, q_cmd)
 
     def compute(self, q_cmd_rad: torch.Tensor, pose: torch.Tensor, robot=None) -> torch.Tensor:
@@ -104,12 +113,13 @@ class FeatureKind:
             raise ValueError(f"feature kind {self.name!r} needs the robot for the nominal pose of the commanded joints")
         q = q_cmd_rad.to(pose.dtype) if self.needs_nominal or self.needs_q_cmd else None
         nominal = robot.fk(q) if self.needs_nominal else None
-        return self(pose, nominal, q)
+        return self(pose, nominal, q, robot)
 
 
-def register_feature(name: str, columns: Columns, needs_nominal: bool = False, needs_q_cmd: bool = False):
+def register_feature(name: str, columns: Columns, needs_nominal: bool = False, needs_q_cmd: bool = False,
+                     needs_robot: bool = False):
     def deco(fn):
-        FEATURES.register(name)(FeatureKind(name, columns, fn, needs_nominal, needs_q_cmd))
+        FEATURES.register(name)(FeatureKind(name, columns, fn, needs_nominal, needs_q_cmd, needs_robot))
         return fn
 
     return deco
@@ -264,3 +274,88 @@ def residual_polar(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tenso
     tp, tr = (Rt @ up[..., None])[..., 0], (Rt @ ur[..., None])[..., 0]
     return torch.cat((torch.log(np_ + POLAR_FLOOR_MM), up, torch.log(nr + POLAR_FLOOR_DEG), ur, tp, tr,
                       torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)
+
+
+# --------------------------------------------------------------------------------------------
+# Model-based evidence: the residual projected on the arm's pose Jacobian
+# --------------------------------------------------------------------------------------------
+#: The weights of the Jacobian kinds: ``W = diag(1 / EVIDENCE_MM^2 x3, 1 / EVIDENCE_DEG^2 x3)``,
+#: a pose noise of 1 mm and 0.1 deg (the 10 mm per deg ratio of the noise the sequence models are
+#: trained and judged on, 0.5 mm / 0.05 deg), so the statistics are those of that noise up to scale.
+EVIDENCE_MM, EVIDENCE_DEG = 1.0, 0.1
+#: The Gaussian prior (deg) that keeps ``joint_ls``'s all-joint fit defined at a singular pose.
+JOINT_LS_PRIOR_DEG = 100.0
+#: Gauss-Newton steps of ``joint_ls`` (at 1 deg the linear fit is off by a few hundredths of a degree).
+JOINT_LS_ITERS = 2
+
+
+def _weights(dtype) -> torch.Tensor:
+    return torch.tensor([EVIDENCE_MM ** -2] * 3 + [EVIDENCE_DEG ** -2] * 3, dtype=dtype)
+
+
+def _pose_residual(pose: torch.Tensor, model: torch.Tensor) -> torch.Tensor:
+    """(..., 6) ``[p_meas - p mm, rotvec(R_meas R^T) deg]``."""
+    dp = (pose[..., :3, 3] - model[..., :3, 3]) * 1000.0
+    return torch.cat((dp, rotvec_deg(relative_rotation(pose, model))), dim=-1)
+
+
+def _jacobian(robot, q: torch.Tensor, with_pose: bool = False):
+    """pose_jacobian over any leading shape: q (..., dof) -> (..., 6, dof) float64 [, (..., 4, 4)]."""
+    lead = q.shape[:-1]
+    out = pose_jacobian(robot, q.reshape(-1, q.shape[-1]), with_pose=with_pose)
+    if with_pose:
+        return out[0].reshape(*lead, 6, -1), out[1].reshape(*lead, 4, 4)
+    return out.reshape(*lead, 6, -1)
+
+
+def evidence_names(dof: int) -> tuple[str, ...]:
+    return (RESIDUAL_POSITION + RESIDUAL_ROTVEC + tuple(f"s_q{j}" for j in range(1, dof + 1))
+            + tuple(f"n_q{j}" for j in range(1, dof + 1)) + _joint_columns(dof))
+
+
+@register_feature("evidence", evidence_names, needs_nominal=True, needs_q_cmd=True, needs_robot=True)
+def evidence(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor, robot) -> torch.Tensor:
+    """``residual``'s 6 values ``r``, then per joint the matched-filter statistics of a fault on
+    that joint alone: ``s_j = J_j^T W r`` (1/deg) and ``n_j = J_j^T W J_j`` (1/deg^2), ``J`` the
+    pose Jacobian of the commanded joints (mm/deg, deg/deg) and ``W`` :data:`EVIDENCE_MM` /
+    :data:`EVIDENCE_DEG`'s weights; then ``sin(q_cmd)``, ``cos(q_cmd)``; (..., 6 + 4 dof).
+
+    Under Gaussian pose noise of that shape, the log-likelihood ratio of "joint j is off by d"
+    against "no fault" is ``d s_j - d^2 n_j / 2`` to first order, and over a window the sums of
+    ``s_j`` and ``n_j``: they are the sufficient statistics of the single-fault question, so a
+    sequence model need only add them up and compare, not learn the arm's Jacobian."""
+    r = _pose_residual(pose, nominal)
+    J = _jacobian(robot, q_cmd).to(pose.dtype)
+    WJ = J * _weights(pose.dtype)[:, None]
+    s = (WJ * r[..., :, None]).sum(-2)
+    n = (WJ * J).sum(-2)
+    return torch.cat((r, s, n, torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)
+
+
+def joint_ls_names(dof: int) -> tuple[str, ...]:
+    return RESIDUAL_POSITION + RESIDUAL_ROTVEC + tuple(f"d_q{j}_deg" for j in range(1, dof + 1)) + _joint_columns(dof)
+
+
+@register_feature("joint_ls", joint_ls_names, needs_nominal=True, needs_q_cmd=True, needs_robot=True)
+def joint_ls(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor, robot) -> torch.Tensor:
+    """``residual``'s 6 values ``r``, then every joint's offset (deg) fitted together from this one
+    pose: ``d = argmin |W^1/2 r(q_cmd + d)|^2 + |d|^2 / prior^2`` (:data:`JOINT_LS_PRIOR_DEG`;
+    the weights of :func:`evidence`), linear at ``q_cmd`` and then :data:`JOINT_LS_ITERS`
+    Gauss-Newton steps with the true kinematics, float64 (the ``ls`` baseline with
+    ``joints=all``, window 1); then ``sin(q_cmd)``, ``cos(q_cmd)``; (..., 6 + 3 dof). ``d`` is
+    true minus commanded; where the pose does not pin every joint down (a singular configuration,
+    an arm of more than 6 joints) the prior pulls the unobserved part to zero."""
+    r = _pose_residual(pose, nominal)
+    q = q_cmd.to(torch.float64)
+    T_meas = pose.to(torch.float64)
+    w = _weights(torch.float64)
+    dof = q.shape[-1]
+    P = torch.eye(dof, dtype=torch.float64) / JOINT_LS_PRIOR_DEG ** 2
+    d = torch.zeros_like(q)
+    for _ in range(1 + JOINT_LS_ITERS):
+        J, T = _jacobian(robot, q + torch.deg2rad(d), with_pose=True)
+        WJ = J * w[:, None]
+        A = WJ.transpose(-1, -2) @ J
+        b = (WJ * _pose_residual(T_meas, T)[..., :, None]).sum(-2)
+        d = d + torch.linalg.solve(A + P, (b - d @ P)[..., None])[..., 0]
+    return torch.cat((r, d.to(pose.dtype), torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)

@@ -87,6 +87,12 @@ class Task:
         ``joint_prob`` (N, dof), ``offset_deg`` (N, dof), those the task answers."""
         raise NotImplementedError
 
+    def encode(self, answers: dict) -> torch.Tensor:
+        """The inverse of :meth:`decode`: named answers (a baseline's ``results``: ``posteriors``,
+        ``joint_prob``, ``offset_deg``) -> outputs (N, n_outputs) float64 that this task scores as
+        its model's (logits from probabilities). One-line ``ValueError`` naming what is missing."""
+        raise NotImplementedError
+
     def named_scores(self, scores: dict, dof: int) -> dict:
         """The per-class / per-joint entries of ``scores`` keyed by name (metrics.json's top
         level: ``per_class_recall`` for a classifier, ``per_joint_f1`` / ``per_joint_mae_deg``
@@ -97,6 +103,33 @@ class Task:
     def summary(cls, scores: dict) -> str:
         """One line of the test scores (a training job's closing line)."""
         return ", ".join(f"{k} {scores[k]:.4g}" for k in cls.summary_keys if k in scores)
+
+
+#: Probabilities are clamped to [_P_FLOOR, 1 - _P_FLOOR] before a logit or a log (finite outputs).
+_P_FLOOR = 1e-12
+
+
+def _answer(task: str, answers: dict, name: str) -> torch.Tensor:
+    if name not in answers:
+        raise ValueError(f"task {task} scores {name}, which these answers do not hold "
+                         f"(they have {', '.join(sorted(answers)) or 'nothing'})")
+    return torch.as_tensor(answers[name]).to(torch.float64)
+
+
+def _logit(p: torch.Tensor) -> torch.Tensor:
+    return torch.logit(p.clamp(_P_FLOOR, 1 - _P_FLOOR))
+
+
+def class_log_posteriors(task: str, answers: dict) -> torch.Tensor:
+    """(N, dof + 1) log posteriors of the single-fault classes: ``posteriors`` if given, else
+    from the per-joint ``joint_prob`` p taken as independent: P(no fault) = prod (1 - p_i),
+    P(joint j alone) = p_j prod_{i != j} (1 - p_i), normalised over those dof + 1 classes."""
+    if "posteriors" in answers:
+        return torch.log(_answer(task, answers, "posteriors").clamp(min=_P_FLOOR))
+    p = _answer(task, answers, "joint_prob").clamp(_P_FLOOR, 1 - _P_FLOOR)
+    log_off = torch.log1p(-p)
+    none = log_off.sum(-1, keepdim=True)
+    return torch.log_softmax(torch.cat((none, none - log_off + torch.log(p)), dim=-1), dim=-1)
 
 
 @TASKS.register("fault_class")
@@ -132,6 +165,9 @@ class FaultClass(Task):
 
     def decode(self, outputs: torch.Tensor) -> dict:
         return {"posteriors": torch.softmax(outputs, dim=-1)}
+
+    def encode(self, answers: dict) -> torch.Tensor:
+        return class_log_posteriors(self.name, answers)
 
     def named_scores(self, scores: dict, dof: int) -> dict:
         return {"per_class_recall": dict(zip(self.output_names(dof), scores["per_class_recall"]))}
@@ -229,6 +265,9 @@ class FaultMultilabel(Task):
     def decode(self, outputs: torch.Tensor) -> dict:
         return {"joint_prob": torch.sigmoid(outputs)}
 
+    def encode(self, answers: dict) -> torch.Tensor:
+        return _logit(_answer(self.name, answers, "joint_prob"))
+
     def named_scores(self, scores: dict, dof: int) -> dict:
         return _joint_scores(scores, None, dof)
 
@@ -302,6 +341,9 @@ class FaultSize(Task):
 
     def decode(self, outputs: torch.Tensor) -> dict:
         return {"offset_deg": outputs}
+
+    def encode(self, answers: dict) -> torch.Tensor:
+        return _answer(self.name, answers, "offset_deg")
 
     def named_scores(self, scores: dict, dof: int) -> dict:
         return _joint_scores(None, scores, dof)
@@ -404,6 +446,10 @@ class FaultHeads(Task):
         o = self.split_outputs(outputs)
         return {"posteriors": torch.softmax(o["class"], dim=-1), "joint_prob": torch.sigmoid(o["multilabel"]),
                 "offset_deg": o["size"]}
+
+    def encode(self, answers: dict) -> torch.Tensor:
+        return torch.cat((class_log_posteriors(self.name, answers), _logit(_answer(self.name, answers, "joint_prob")),
+                          _answer(self.name, answers, "offset_deg")), dim=-1)
 
     def named_scores(self, scores: dict, dof: int) -> dict:
         from ur10fd.learn.data import class_names

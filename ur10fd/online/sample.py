@@ -9,17 +9,20 @@ import numpy as np
 import torch
 
 from ur10fd.io.checkpoint import Diagnoser
-from ur10fd.learn.features import POLAR_FLOOR_DEG, POLAR_FLOOR_MM, FeatureKind, get_features
+from ur10fd.learn.features import EVIDENCE_DEG, EVIDENCE_MM, POLAR_FLOOR_DEG, POLAR_FLOOR_MM, FeatureKind, get_features
 from ur10fd.learn.models import ACTIVATIONS, FeedForward
 from ur10fd.learn.normalisation import MinMaxScaler, ZScoreScaler
 from ur10fd.sim.fk import SampleKinematics, compile_chain  # noqa: F401 (SampleKinematics re-exported)
+from ur10fd.sim.jacobian import MM_PER_DEG_PER_M_PER_RAD
 from ur10fd.sim.kinematics import Robot
 
 #: The feature kinds the NumPy fast path computes itself.
-FAST_FEATURES = ("pose_rpy", "residual", "residual_polar")
+FAST_FEATURES = ("pose_rpy", "residual", "residual_polar", "evidence")
 _DEG = 180.0 / math.pi
 _TINY = float(np.finfo(np.float64).tiny)
 _POLAR_MM, _POLAR_DEG = POLAR_FLOOR_MM, POLAR_FLOOR_DEG
+_EVIDENCE_WP, _EVIDENCE_WR = EVIDENCE_MM ** -2, EVIDENCE_DEG ** -2
+_MM_PER_DEG = MM_PER_DEG_PER_M_PER_RAD
 
 
 # --------------------------------------------------------------------------------------------
@@ -127,6 +130,7 @@ class SampleDiagnoser:
         if self.robot is None and self.features.needs_nominal:
             self.robot = diagnoser.robot  # the trained arm: the nominal poses are its FK
         self._kin: Optional[SampleKinematics] = None
+        self._chain: Optional[list] = None  # the folded constants as floats (evidence's Jacobian)
         self.feature_names = self.features.feature_names(self.dof)
         self.n_features = len(self.feature_names)
         self.n_classes = len(diagnoser.class_names) or self.dof + 1
@@ -205,6 +209,8 @@ class SampleDiagnoser:
             f[5] = math.degrees(math.atan2(r10, r00))
         elif self.features.name == "residual":
             f[:] = self._residual(pose, nominal, q_cmd)
+        elif self.features.name == "evidence":
+            self._evidence(pose, nominal, q_cmd)
         else:
             self._residual_polar(pose, nominal, q_cmd)
         u64 = self._u64
@@ -279,12 +285,45 @@ class SampleDiagnoser:
                       a00 * vx + a10 * vy + a20 * vz, a01 * vx + a11 * vy + a21 * vz, a02 * vx + a12 * vy + a22 * vz,
                       *rest]
 
+    def _evidence(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: np.ndarray) -> None:
+        """``evidence`` into ``self._f`` (ur10fd.learn.features.evidence): the residual, then per
+        joint ``s_j = J_j^T W r`` and ``n_j = J_j^T W J_j`` with the Jacobian column of joint j from
+        the chain's joint axes and origins (ur10fd.sim.jacobian.pose_jacobian's arithmetic), in
+        Python floats."""
+        res = self._residual(pose, nominal, q_cmd)
+        dof = self.dof
+        dx, dy, dz, rx, ry, rz = res[:6]
+        sin, cos = res[6:6 + dof], res[6 + dof:]
+        chain = self._chain
+        if chain is None:
+            chain = self._chain = [[row[:] for row in C[:3]] for C in self.robot.folded_transforms.tolist()]
+        run = [row[:] for row in chain[0]]
+        axes = []
+        for i in range(dof):
+            c, s = cos[i], sin[i]
+            for r in run:  # run @ Rz(q_i): columns 0 and 1 turn
+                a, b = r[0], r[1]
+                r[0], r[1] = c * a + s * b, c * b - s * a
+            axes.append((run[0][2], run[1][2], run[2][2], run[0][3], run[1][3], run[2][3]))
+            K = chain[i + 1]
+            run = [[r[0] * K[0][j] + r[1] * K[1][j] + r[2] * K[2][j] for j in range(3)]
+                   + [r[0] * K[0][3] + r[1] * K[1][3] + r[2] * K[2][3] + r[3]] for r in run]
+        px, py, pz = run[0][3], run[1][3], run[2][3]
+        wp, wr = _EVIDENCE_WP, _EVIDENCE_WR
+        s_out, n_out = [], []
+        for zx, zy, zz, ox, oy, oz in axes:
+            ex, ey, ez = px - ox, py - oy, pz - oz
+            lx, ly, lz = (zy * ez - zz * ey) * _MM_PER_DEG, (zz * ex - zx * ez) * _MM_PER_DEG, (zx * ey - zy * ex) * _MM_PER_DEG
+            s_out.append(wp * (lx * dx + ly * dy + lz * dz) + wr * (zx * rx + zy * ry + zz * rz))
+            n_out.append(wp * (lx * lx + ly * ly + lz * lz) + wr * (zx * zx + zy * zy + zz * zz))
+        self._f[:] = [dx, dy, dz, rx, ry, rz, *s_out, *n_out, *sin, *cos]
+
     @torch.no_grad()
     def _batched(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: Optional[np.ndarray] = None):
         P = torch.from_numpy(np.asarray(pose, dtype=np.float64))[None]
         N = None if nominal is None else torch.from_numpy(np.asarray(nominal, dtype=np.float64))[None]
         Q = None if q_cmd is None else torch.from_numpy(np.asarray(q_cmd, dtype=np.float64))[None]
-        X = self.features(P, N, Q)
+        X = self.features(P, N, Q, self.robot)
         U = self.diagnoser.scaler(X)
         post = torch.softmax(self.diagnoser.model(U.to(self.dtype)), -1)[0]
         return post.numpy(), X[0].numpy(), U[0].numpy()
@@ -305,7 +344,7 @@ class SampleDiagnoser:
             return
         q, nominal, T = check_motion(robot, n)
         with torch.no_grad():
-            X = self.features(T, nominal, q)
+            X = self.features(T, nominal, q, robot)
             ref = torch.softmax(self.diagnoser.model(self.diagnoser.scaler(X).to(self.dtype)), -1).to(torch.float64)
         tol = 1e-12 if self.dtype == torch.float64 else 1e-5
         err = 0.0

@@ -122,6 +122,7 @@ class StreamDiagnoser(SampleDiagnoser):
         if self.robot is None and self.features.needs_nominal:
             self.robot = diagnoser.robot
         self._kin = None
+        self._chain = None
         self.feature_names = self.features.feature_names(self.dof)
         self.n_features = len(self.feature_names)
         self.sequence = bool(diagnoser.sequence)
@@ -182,6 +183,8 @@ class StreamDiagnoser(SampleDiagnoser):
                 f[5] = math.degrees(math.atan2(r10, r00))
             elif name == "residual":
                 f[:] = self._residual(pose, nominal, q_cmd)
+            elif name == "evidence":
+                self._evidence(pose, nominal, q_cmd)
             else:
                 self._residual_polar(pose, nominal, q_cmd)
             u = self._u64
@@ -201,7 +204,7 @@ class StreamDiagnoser(SampleDiagnoser):
         P = torch.from_numpy(np.asarray(pose, dtype=np.float64))[None]
         N = None if nominal is None else torch.from_numpy(np.asarray(nominal, dtype=np.float64))[None]
         Q = None if q_cmd is None else torch.from_numpy(np.asarray(q_cmd, dtype=np.float64))[None]
-        X = self.features(P, N, Q)
+        X = self.features(P, N, Q, self.robot)
         U = self.diagnoser.scaler(X)
         return X[0].numpy(), U[0].numpy()
 
@@ -221,7 +224,7 @@ class StreamDiagnoser(SampleDiagnoser):
             return
         q, nominal, T = check_motion(robot, n)
         with torch.no_grad():
-            X = self.features(T, nominal, q)
+            X = self.features(T, nominal, q, robot)
         ref = self.batched(X)
         tol = 1e-9 if self.dtype == torch.float64 else 1e-5
         err = 0.0

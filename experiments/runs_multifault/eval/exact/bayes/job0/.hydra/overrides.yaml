@@ -1,0 +1,13 @@
+- figures=False
+- freq=25
+- test_set=heldout_random
+- test_motions=2
+- fault=multi
+- fault.per=motion
+- fault.sign=both
+- measurement=exact
+- checkpoint=bayes
+- baseline.max_faulty=3
+- baseline.task=fault_multilabel
+- fault.n_faulty_probs=[0.25,0.25,0.25,0.25]
+- fault.size_deg=[0.5,0.5]

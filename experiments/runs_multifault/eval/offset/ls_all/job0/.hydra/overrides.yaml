@@ -1,0 +1,14 @@
+- figures=False
+- freq=25
+- test_set=heldout_random
+- test_motions=10
+- fault=multi
+- fault.per=motion
+- fault.sign=both
+- measurement=exact
+- checkpoint=ls
+- baseline.task=fault_size
+- baseline.joints=all
+- baseline.gauss_newton_iters=0
+- fault.n_faulty_probs=[0,1]
+- fault.size_deg=[0.1,0.1]

@@ -1,0 +1,2 @@
+- experiment=workspace_multi
+- trainer.max_epochs=1000
