@@ -88,8 +88,12 @@ def test_refuses_other_robot(tiny_ckpt, tmp_path):
 
 
 def test_cli_one_line_errors(tmp_path):
+    from ur10fd.resources import SHIPPED_MODELS
+
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    for args, msg in ([[], "checkpoint is required"], [["checkpoint=/nope.pt"], "checkpoint='/nope.pt' is not allowed: must be a shipped model (study, workspace)"],
+    shipped = ", ".join(sorted(SHIPPED_MODELS))
+    assert {"study", "workspace", "workspace_multi"} <= set(SHIPPED_MODELS)
+    for args, msg in ([[], "checkpoint is required"], [["checkpoint=/nope.pt"], f"checkpoint='/nope.pt' is not allowed: must be a shipped model ({shipped})"],
                       [["checkpoint=x.pt", "split=half"], "split='half' is not allowed: must be one of all, test"]):
         r = subprocess.run([sys.executable, "-m", "ur10fd.evaluate", *args], cwd=tmp_path, capture_output=True,
                            text=True, env=env)

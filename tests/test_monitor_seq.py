@@ -389,3 +389,33 @@ def test_non_finite_answers_are_diagnosis_failures_in_every_decision(ckpt, robot
     h = JointHysteresis.from_params(6, JointParams(), "joint_prob")  # the counts and states hold across a failure
     replay = [np.full(6, DIAGNOSIS_FAILED) if h.update(row) == DIAGNOSIS_FAILED else h.state.copy() for row in tr.joint_prob]
     assert np.array_equal(np.array(replay), tr.joint_decision) and h.failures == 3
+
+
+def test_a_sequence_models_state_restarts_after_a_log_gap(tmp_path, ckpt, robot):
+    """A window model's window never spans a log's gap: the answers after it are those of a fresh
+    stream started at the first sample after the gap."""
+    from ur10fd.io.robot_log import read_log
+    from ur10fd.online.sources import PoseLogSource
+    from ur10fd.sim.faults import FaultSpec
+    from ur10fd.sim.plant import Plant
+    from ur10fd.sim.trajectory import make_trajectory
+
+    path = simulate_log(tmp_path / "run.csv", Plant(robot, FaultSpec(offset_deg=0.8, onset_s=1.0)),
+                        make_trajectory("random", seed=11, n_waypoints=3, robot=robot), 20, 3)
+    head, *rows = path.read_text().splitlines()
+    kept = [r for r in rows if not 1.0 <= float(r.split(",")[0]) - float(rows[0].split(",")[0]) < 2.0]
+    path.write_text("\n".join([head, *kept]) + "\n")
+    log = read_log(path)
+    assert len(log.gaps) == 1
+    g = log.gaps[0].index
+    diag = StreamDiagnoser(load_diagnoser(ckpt["window_mlp"]), robot=robot)
+    whole = stream(diag, PoseLogSource(log, robot))
+    after = read_log(path)
+    after.t_s, after.q_cmd_rad, after.pose, after.gaps = after.t_s[g:], after.q_cmd_rad[g:], after.pose[g:], []
+    fresh = stream(diag, PoseLogSource(after, robot))
+    assert np.allclose(whole.posteriors[g:], fresh.posteriors, atol=1e-12)
+    spanning = read_log(path)
+    spanning.gaps = []  # the same samples, the gap unknown: the window then holds samples from before it
+    across = stream(diag, PoseLogSource(spanning, robot))
+    assert np.allclose(across.posteriors[:g], whole.posteriors[:g], atol=1e-12)
+    assert np.abs(across.posteriors[g:g + 3] - whole.posteriors[g:g + 3]).max() > 1e-6

@@ -1,9 +1,9 @@
 # @package _global_
 # The `workspace_seq` diagnoser (issue 11): a causal sequence model over noisy pose measurements on
-# any motion. A window MLP on the last 64 samples (0.51 s at 125 Hz; finite memory, so a monitor can
+# any motion. A window MLP on the last 32 samples (0.26 s at 125 Hz; finite memory, so a monitor can
 # run it for hours and it forgets a healthy past when a fault starts) of the model-based `evidence`
 # features (the residual projected on each joint's Jacobian column: what a window adds up),
-# z-scored. Trained on the fly on windows of 128 samples, each cut from a new smooth random motion
+# z-scored. Trained on the fly on windows of 64 samples, each cut from a new smooth random motion
 # inside the arm's position and speed limits; faults of random size (|offset| log-uniform in
 # [0.05, 2] deg, either sign, one draw per plant call), in half the windows from a random sample on
 # (mid-window onsets: the samples before are labelled no fault); pose noise drawn per sample,
@@ -30,15 +30,15 @@ measurement:
   position_mm: [0.1, 0.6]
   orientation_deg: [0.01, 0.06]
 model:
-  window: 64
+  window: 32
   hidden: [256, 128]
 optim:
   lr: 0.003
   schedule: cosine
 data:
   source: on_the_fly
-  window: 128
-  batch_size: 32
+  window: 64
+  batch_size: 64
   batches_per_epoch: 50
   windows_per_call: 8
   onset_prob: 0.5

@@ -132,7 +132,9 @@ def joint_code(states: np.ndarray) -> np.ndarray:
 
 def run_answers(source, diag: StreamDiagnoser, decision: Optional[DecisionLogic], joints: Optional[JointHysteresis],
                 realtime: bool = False, on_sample: Optional[Callable[[int, Trace], None]] = None) -> Trace:
-    """:func:`run_stream` for a :class:`StreamDiagnoser`: its state reset, then per sample the
+    """:func:`run_stream` for a :class:`StreamDiagnoser`: its state reset (and again at the first
+    sample after each gap of a recorded log: a sequence model's window or memory never spans a
+    gap), then per sample the
     features, the model's step, the answers, the class decision (``decision``, on the posteriors)
     and the per-joint decisions (``joints``, on ``joint_prob`` or, without it, on ``offset_deg``).
     A model without posteriors gets ``predicted`` / ``decision`` from its joints
@@ -189,12 +191,16 @@ def _loop_answers(source, diag, decision, joints, tr: Trace, realtime: bool, on_
     S = JP if JP is not None else OFF  # the per-joint decisions' score
     joint_rows = tr.joint_decision
     pred = d = NO_FAULT
+    log = getattr(source, "log", None)  # a recorded log: a sequence model starts afresh after each gap
+    restarts = {g.index for g in getattr(log, "gaps", ())} if diag.sequence else set()
     for k in range(n):
         if realtime:
             _pace(start, t_stamps[k])
         a = clock()
         t, q_cmd, pose, nominal = source.step(k)
         b = clock()
+        if k in restarts:
+            diag.reset()
         _, f, u = diag(pose, nominal, q_cmd)
         if P is not None:
             pred = int(P.argmax())

@@ -218,7 +218,8 @@ class StreamDiagnoser(SampleDiagnoser):
     def _self_check(self, n: int = 80) -> None:
         """Stream a random motion (random commanded joints, measured poses off their nominal
         ones) sample by sample from a reset state and compare every answer with the batched model
-        over the whole sequence (1e-9 in float64, 1e-5 relative for a float32 model)."""
+        over the whole sequence (1e-9 in float64, 1e-5 relative for a float32 model, times the
+        largest scaled feature of the check where that exceeds 1)."""
         robot = self._check_robot()
         if robot is None:
             return
@@ -226,7 +227,10 @@ class StreamDiagnoser(SampleDiagnoser):
         with torch.no_grad():
             X = self.features(T, nominal, q, robot)
         ref = self.batched(X)
-        tol = 1e-9 if self.dtype == torch.float64 else 1e-5
+        # float32 rounding grows with the inputs: relative to the largest scaled feature of the check
+        # (joint_ls on the check's arbitrary pose errors reaches tens of standard deviations)
+        scale = max(1.0, float(self.diagnoser.scaler(X).abs().max()))
+        tol = 1e-9 if self.dtype == torch.float64 else 1e-5 * scale
         err = 0.0
         self.reset()
         for k in range(n):
