@@ -45,6 +45,8 @@ def test_bench_quick_runs_and_writes_sane_json(tmp_path, capsys):
     g, w = res["generation_workspace"], res["online_workspace"]
     assert 0 < g["share_of_step"] < 1 and g["features"] == "residual_polar"
     assert w["fast_path"] is True and 0 < w["p50_us"] <= w["p99_us"]
+    sq = res["online_seq"]
+    assert sq["model"] == "workspace_seq" and sq["fast_path"] is True and 0 < sq["p50_us"] <= sq["p99_us"]
     assert [(r["mode"], r["K"]) for r in res["batched"]] == [("eager", 1), ("eager", 8)]  # quick: no compile, no K = 32
     assert all(r["ratio_vs_plain_jobs"] > 0 for r in res["batched"])
     # quick sizes stop at batch 1000, below the FK target's batch >= 10 000, and at K = 8

@@ -140,3 +140,15 @@ def test_baseline_options_are_refused_in_one_line(tmp_path, ov, match):
     with pytest.raises(ValueError, match=match) as err:
         run_eval(ov + ["freq=25"], tmp_path / "x")
     assert "\n" not in str(err.value)
+
+
+def test_an_onset_is_checked_against_the_test_sets_motions_not_the_scenarios_own(tmp_path):
+    """The scenario's own trajectory (the study's 5 s path for a baseline) does not bound the onset
+    when a test set brings its motions; each of those motions does."""
+    ov = ["checkpoint=bayes", "freq=25", *FIXED, "figures=false"]
+    with pytest.raises(ValueError, match="onset_s=6 is not allowed: must be inside the scenario"):
+        run_eval(ov + ["onset_s=6"], tmp_path / "own")
+    e = run_eval(ov + ["test_set=heldout_random", "test_motions=1", "onset_s=6"], tmp_path / "set")
+    assert e["by_time"]["detection"]["n_faulty_runs"] == 6
+    with pytest.raises(ValueError, match="onset_s=500 is not allowed: a motion of test_set=heldout_random lasts"):
+        run_eval(ov + ["test_set=heldout_random", "test_motions=1", "onset_s=500"], tmp_path / "late")

@@ -19,6 +19,7 @@ SHIPPED_MODELS = {
     "study": ASSETS_DIR / "models" / "study.json",  # the seed study's exported 6-13-13-7 network (200 Hz, 0.5 deg)
     "workspace": ASSETS_DIR / "models" / "workspace.pt",  # any motion: experiment=workspace, seed 0 (issue 10)
     "workspace_multi": ASSETS_DIR / "models" / "workspace_multi.pt",  # several faulty joints and their offsets (issue 11)
+    "workspace_seq": ASSETS_DIR / "models" / "workspace_seq.pt",  # a causal sequence model for noisy poses (issue 11)
 }
 
 #: The SHA-256 of each shipped model's file, verified whenever it is loaded (a damaged or edited
@@ -27,6 +28,7 @@ SHIPPED_SHA256 = {
     "study": "54621b21eeed9ffb9ce720a160a5408d55da5845de8cee6ca9d6e17c2bcfd54c",
     "workspace": "38de8e2c4cd916501a4c8d1d842297c36525f54b638973181aa5e29b078da7fc",
     "workspace_multi": "087fef5f9f7bcb569ecfacc81b0f13592d843f87d9ed2c85271256cd36b14c57",
+    "workspace_seq": "e9e9673e3355f75941301f2ca5c2d925b647ba4b6b25a6ea7bfd49d65b89d88b",
 }
 
 

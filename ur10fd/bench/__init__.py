@@ -22,6 +22,8 @@ median of the per-repeat ratios.
   eager and compiled, K = 1, 8, 32) against K plain jobs' (``ur10fd.bench.batched``).
 - ``online_workspace``: the monitor's per-sample latency with the shipped ``workspace`` diagnoser
   (the nominal FK of the commanded joints inside every diagnosis).
+- ``online_seq``: the same with the shipped sequence model ``workspace_seq`` (its streaming step,
+  the ``evidence`` features' Jacobian per sample).
 
 A benchmark, not a test: ``tests/test_bench.py`` only checks that it runs and writes sane JSON.
 """
@@ -67,6 +69,7 @@ TARGETS = {
     "generation_workspace_share_of_step": ("<=", 0.30, "experiment=workspace generation (fresh random motions) / (generation + its training step)"),
     "batched_k32_over_plain_jobs": (">=", 15.0, "batched training (compiled, exact tanh) model-samples/s at K = 32 over 32 plain jobs"),
     "online_workspace_p99_us": ("<=", 100.0, "p99 latency of one sample, the monitor with the workspace diagnoser (nominal FK included), us"),
+    "online_seq_p99_us": ("<=", 150.0, "p99 latency of one sample, the monitor with the workspace_seq sequence model (streaming step), us"),
     "batched_k32_fast_tanh_over_plain_jobs": (">=", 15.0, "the same with fast_tanh (tanh as 2 sigmoid(2z) - 1; hydra.launcher.fast_tanh=true)"),
     "sweep_batched_over_basic": (">=", 6.0, "8-seed training sweep (experiment=table_v_adam, 200 Hz), basic launcher wall time / hydra/launcher=batched"),
     "memory_800hz_peak_mb": ("report", None, "peak RSS of an 800 Hz training job, MB (bounded: reported)"),
@@ -115,6 +118,8 @@ def evaluate_targets(res: dict) -> dict:
         got["generation_workspace_share_of_step"] = res["generation_workspace"]["share_of_step"]
     if res.get("online_workspace"):
         got["online_workspace_p99_us"] = res["online_workspace"]["p99_us"]
+    if res.get("online_seq"):
+        got["online_seq_p99_us"] = res["online_seq"]["p99_us"]
     k32 = [r for r in res.get("batched", []) if r.get("mode") == "compiled" and r.get("K") == 32]
     if k32:
         got["batched_k32_over_plain_jobs"] = k32[0]["ratio_vs_plain_jobs"]
@@ -152,7 +157,7 @@ def table(res: dict) -> str:
     fmt = {"fk_ratio_min_batch_ge_10k": "{:.2f}", "generation_share_of_step": "{:.1%}",
            "trainer_over_bare_loop": "{:.3f}", "online_p99_us": "{:.1f} us", "memory_800hz_peak_mb": "{:.0f} MB",
            "generation_workspace_share_of_step": "{:.1%}", "online_workspace_p99_us": "{:.1f} us",
-           "batched_k32_over_plain_jobs": "{:.2f}x", "batched_k32_fast_tanh_over_plain_jobs": "{:.2f}x",
+           "online_seq_p99_us": "{:.1f} us", "batched_k32_over_plain_jobs": "{:.2f}x", "batched_k32_fast_tanh_over_plain_jobs": "{:.2f}x",
            "sweep_batched_over_basic": "{:.2f}x"}
     for key, t in res.get("targets", {}).items():
         met = "reported" if t["met"] is None else ("yes" if t["met"] else "**no**")
@@ -175,6 +180,9 @@ def table(res: dict) -> str:
     if res.get("online_workspace"):
         o = res["online_workspace"]
         extra.append(_online_line(f"online (workspace, {o['features']}, fast path {o['fast_path']})", o))
+    if res.get("online_seq"):
+        o = res["online_seq"]
+        extra.append(_online_line(f"online (workspace_seq, {o['features']}, fast path {o['fast_path']})", o))
     for r in res.get("batched", []):
         if "error" in r:
             extra.append(f"batched {r['mode']}: {r['error']}")
@@ -193,8 +201,8 @@ def table(res: dict) -> str:
     return "\n".join(lines + [""] + [f"- {e}" for e in extra])
 
 
-SECTIONS = ("fk", "generation", "trainer", "online", "memory", "generation_workspace", "online_workspace", "batched",
-            "sweep")
+SECTIONS = ("fk", "generation", "trainer", "online", "memory", "generation_workspace", "online_workspace", "online_seq",
+            "batched", "sweep")
 
 
 def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections: Sequence[str] = SECTIONS) -> dict:
@@ -222,6 +230,9 @@ def run(out: Path = DEFAULT_OUT, quick: bool = False, threads: int = 1, sections
         res["online"] = bench_online(samples=100 if quick else 5000, warmup=20 if quick else 500)
     if "online_workspace" in sections:  # beside the other latency, before the sections that churn memory
         res["online_workspace"] = bench_online_workspace(samples=100 if quick else 5000, warmup=20 if quick else 500)
+    if "online_seq" in sections:
+        res["online_seq"] = bench_online_workspace(samples=100 if quick else 5000, warmup=20 if quick else 500,
+                                                   name="workspace_seq")
     if "generation_workspace" in sections:
         res["generation_workspace"] = bench_generation_workspace(1024, 3 if quick else 21)
     if "batched" in sections:

@@ -392,21 +392,23 @@ def bench_generation_workspace(batch_size: int, repeats: int, batches_per_epoch:
     return out
 
 
-def bench_online_workspace(samples: int, warmup: int = 200) -> dict:
-    """The monitor's loop with the shipped ``workspace`` diagnoser (residual features: the nominal
-    FK of the commanded joints is computed per sample inside the diagnosis), a joint-5 fault on a
-    held-out random motion at 125 Hz."""
+def bench_online_workspace(samples: int, warmup: int = 200, name: str = "workspace") -> dict:
+    """The monitor's loop with a shipped diagnoser (``workspace``: residual features, the nominal
+    FK of the commanded joints computed per sample inside the diagnosis; ``workspace_seq``: a
+    sequence model, its state carried sample to sample by the streaming diagnoser), a joint-5
+    fault on a held-out random motion at 125 Hz."""
     import math as _m
 
     from ur10fd.io.checkpoint import load_diagnoser
     from ur10fd.online import DecisionLogic, SampleDiagnoser, ScenarioSource, run_stream
+    from ur10fd.online.streaming import StreamDiagnoser
     from ur10fd.sim.faults import Offset
     from ur10fd.sim.motions import Random
     from ur10fd.sim.plant import Plant
     from ur10fd.sim.testsets import HELDOUT_SEED_BASE
 
-    d = load_diagnoser("workspace")
-    diag = SampleDiagnoser(d)
+    d = load_diagnoser(name)
+    diag = StreamDiagnoser(d) if d.sequence or not d.returns_posteriors else SampleDiagnoser(d)
     hz = 125.0
     motion = Random(seed=HELDOUT_SEED_BASE, duration_s=(samples + warmup) / hz + 1.0, robot=d.robot)
     source = ScenarioSource(Plant(d.robot, Offset(0.5)), motion, hz, 5)
@@ -414,10 +416,11 @@ def bench_online_workspace(samples: int, warmup: int = 200) -> dict:
     e2e = (tr.latency_ns[warmup:] / 1e3).tolist()
     dia = (tr.diagnosis_ns[warmup:] / 1e3).tolist()
     assert len(e2e) >= 1 and not _m.isnan(e2e[0])
-    out = {"samples": len(e2e), "warmup": warmup, "fast_path": diag.fast, "features": d.feature,
+    out = {"model": name, "samples": len(e2e), "warmup": warmup, "fast_path": diag.fast, "features": d.feature,
            "p50_us": _median(e2e), "p90_us": _percentile(e2e, 90), "p99_us": _percentile(e2e, 99),
            "diagnosis_p50_us": _median(dia), "diagnosis_p99_us": _percentile(dia, 99),
-           "note": "ur10fd.online.run_stream with load_diagnoser('workspace'), 125 Hz, one sample per step; the "
-                   "diagnosis includes the nominal FK of the commanded joints (residual features)"}
-    _say(f"online (workspace): p50 {out['p50_us']:.1f} us, p99 {out['p99_us']:.1f} us per sample")
+           "note": f"ur10fd.online.run_stream with load_diagnoser('{name}'), 125 Hz, one sample per step; the "
+                   "diagnosis includes the nominal FK of the commanded joints (residual features)"
+                   + ("; the streaming step of the sequence model" if d.sequence else "")}
+    _say(f"online ({name}): p50 {out['p50_us']:.1f} us, p99 {out['p99_us']:.1f} us per sample")
     return out

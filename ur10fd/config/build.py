@@ -50,7 +50,7 @@ def build_robot(node: DictConfig | dict) -> Robot:
         raise ValueError(f"robot.urdf={node['urdf']!r}: {exc}") from None
 
 
-def build_scenario(cfg: DictConfig) -> Scenario:
+def build_scenario(cfg: DictConfig, own_motion: bool = True) -> Scenario:
     """The scenario of a config (``robot``, ``trajectory``, ``fault``, ``measurement``,
     ``features``, ``freq``)."""
     robot = build_robot(cfg.robot)
@@ -61,15 +61,17 @@ def build_scenario(cfg: DictConfig) -> Scenario:
                          "(trajectory=random)")
     sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
                   build("features", cfg.features), float(cfg.freq))
-    check_meaningful(sc, cfg)
+    check_meaningful(sc, cfg, own_motion)
     return sc
 
 
-def check_meaningful(sc: Scenario, cfg: Optional[DictConfig] = None) -> None:
+def check_meaningful(sc: Scenario, cfg: Optional[DictConfig] = None, own_motion: bool = True) -> None:
     """Refuse a scenario whose numbers cannot mean what they say: a disturbance at or above the
     Nyquist rate of the sampling clock (the top of a fault's frequency range), a fault that starts
     after the motion has ended, a true arm the robot cannot have (``measurement.true_origin_mm``),
-    and (with its config) a knob set to a value that cannot reach the fault."""
+    and (with its config) a knob set to a value that cannot reach the fault. ``own_motion`` False:
+    the scenario is run on other motions (an evaluation's ``test_set``, each checked against the
+    onset itself), so its own trajectory's end does not bound the onset."""
     nyquist = sc.sample_hz / 2
     if sc.fault.highest_hz >= nyquist:
         if getattr(sc.fault, "kind", "offset") == "offset":
@@ -79,7 +81,7 @@ def check_meaningful(sc: Scenario, cfg: Optional[DictConfig] = None) -> None:
             what = (f"fault.disturbance_hz={list(hz) if isinstance(hz, tuple) else hz} is not allowed at "
                     f"freq={sc.sample_hz:g}: its top {sc.fault.highest_hz:g} Hz must be")
         raise ValueError(f"{what} below the Nyquist rate freq / 2 = {nyquist:g} Hz (raise freq or lower the frequency)")
-    if not sc.fault.onset_s < sc.trajectory.duration_s:
+    if own_motion and not sc.fault.onset_s < sc.trajectory.duration_s:
         raise ValueError(f"onset_s={sc.fault.onset_s:g} is not allowed: must be inside the scenario, "
                          f"0 <= onset_s < trajectory.duration_s = {sc.trajectory.duration_s:g} s")
     try:

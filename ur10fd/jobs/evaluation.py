@@ -129,7 +129,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
                          "per-sample fault_class model's posteriors over time (drop window=)")
     scen = scenario_config(cfg, diag, overrides)
     check_keys(scen)
-    sc = build_scenario(scen)
+    sc = build_scenario(scen, own_motion=cfg.test_set is None)  # a test set's motions are checked one by one below
     robot = sc.robot
     if baseline:
         diag = build_baseline(cfg.checkpoint, scen, robot, cfg.window, {k: v for k, v in options.items() if k != "task"})

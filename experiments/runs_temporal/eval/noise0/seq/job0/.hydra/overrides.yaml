@@ -1,0 +1,12 @@
+- figures=False
+- freq=125
+- test_set=heldout_random
+- test_motions=20
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[0.1,0.1]
+- checkpoint=workspace_seq
+- measurement=noisy
+- measurement.position_mm=0.1
+- measurement.orientation_deg=0.01

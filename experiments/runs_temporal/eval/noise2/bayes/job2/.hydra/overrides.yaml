@@ -1,0 +1,13 @@
+- figures=False
+- freq=125
+- test_set=heldout_random
+- test_motions=20
+- fault=range
+- fault.per=motion
+- fault.sign=both
+- fault.size_deg=[0.1,0.1]
+- checkpoint=bayes
+- measurement=noisy
+- measurement.position_mm=1.0
+- measurement.orientation_deg=0.1
+- window=3

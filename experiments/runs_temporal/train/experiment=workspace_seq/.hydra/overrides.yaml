@@ -1,0 +1,5 @@
+- experiment=workspace_seq
+- model.window=32
+- data.window=64
+- data.batch_size=64
+- trainer.max_epochs=300
