@@ -163,3 +163,20 @@ def test_a_per_sample_model_on_joint_ls_serves_every_answer(trained, robot):
         ans, _, _ = diag(T[k].numpy(), None, q[k].numpy())  # the nominal pose computed by the diagnoser
         for name in diag.answers:
             assert np.abs(ans[name] - out[name][k].numpy()).max() < 1e-5, name
+
+
+@pytest.mark.parametrize("arm", ["ur10", "iiwa14"])
+def test_the_compiled_chain_gives_every_joints_axis_and_origin(arm):
+    from ur10fd.sim.fk import compile_chain
+    from ur10fd.sim.jacobian import chain_frames
+
+    robot = load_robot(arm)
+    q = random_q(20, robot.dof, seed=12)
+    z, o, T = chain_frames(robot, q)
+    fk = compile_chain(robot.folded_transforms, axes=True)
+    for k in range(20):
+        v = fk(torch.cos(q[k]).tolist(), torch.sin(q[k]).tolist())
+        assert len(v) == 12 + 6 * robot.dof
+        assert np.allclose(np.array(v[:12]).reshape(3, 4), T[k, :3].numpy(), atol=1e-12)
+        axes = np.array(v[12:]).reshape(robot.dof, 6)
+        assert np.allclose(axes[:, :3], z[k].numpy(), atol=1e-12) and np.allclose(axes[:, 3:], o[k].numpy(), atol=1e-12)

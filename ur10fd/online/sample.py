@@ -130,7 +130,7 @@ class SampleDiagnoser:
         if self.robot is None and self.features.needs_nominal:
             self.robot = diagnoser.robot  # the trained arm: the nominal poses are its FK
         self._kin: Optional[SampleKinematics] = None
-        self._chain: Optional[list] = None  # the folded constants as floats (evidence's Jacobian)
+        self._chain: Optional[Callable] = None  # the compiled chain with the joints' axes (evidence's Jacobian)
         self.feature_names = self.features.feature_names(self.dof)
         self.n_features = len(self.feature_names)
         self.n_classes = len(diagnoser.class_names) or self.dof + 1
@@ -288,30 +288,20 @@ class SampleDiagnoser:
     def _evidence(self, pose: np.ndarray, nominal: Optional[np.ndarray], q_cmd: np.ndarray) -> None:
         """``evidence`` into ``self._f`` (ur10fd.learn.features.evidence): the residual, then per
         joint ``s_j = J_j^T W r`` and ``n_j = J_j^T W J_j`` with the Jacobian column of joint j from
-        the chain's joint axes and origins (ur10fd.sim.jacobian.pose_jacobian's arithmetic), in
-        Python floats."""
+        the chain's joint axes and origins (:func:`compile_chain` with ``axes``; the arithmetic of
+        ur10fd.sim.jacobian.pose_jacobian), in Python floats."""
         res = self._residual(pose, nominal, q_cmd)
         dof = self.dof
         dx, dy, dz, rx, ry, rz = res[:6]
         sin, cos = res[6:6 + dof], res[6 + dof:]
-        chain = self._chain
-        if chain is None:
-            chain = self._chain = [[row[:] for row in C[:3]] for C in self.robot.folded_transforms.tolist()]
-        run = [row[:] for row in chain[0]]
-        axes = []
-        for i in range(dof):
-            c, s = cos[i], sin[i]
-            for r in run:  # run @ Rz(q_i): columns 0 and 1 turn
-                a, b = r[0], r[1]
-                r[0], r[1] = c * a + s * b, c * b - s * a
-            axes.append((run[0][2], run[1][2], run[2][2], run[0][3], run[1][3], run[2][3]))
-            K = chain[i + 1]
-            run = [[r[0] * K[0][j] + r[1] * K[1][j] + r[2] * K[2][j] for j in range(3)]
-                   + [r[0] * K[0][3] + r[1] * K[1][3] + r[2] * K[2][3] + r[3]] for r in run]
-        px, py, pz = run[0][3], run[1][3], run[2][3]
+        if self._chain is None:  # the chain with every joint's axis and origin, compiled once
+            self._chain = compile_chain(self.robot.folded_transforms, axes=True)
+        v = self._chain(cos, sin)
+        px, py, pz = v[3], v[7], v[11]
         wp, wr = _EVIDENCE_WP, _EVIDENCE_WR
         s_out, n_out = [], []
-        for zx, zy, zz, ox, oy, oz in axes:
+        for i in range(12, 12 + 6 * dof, 6):
+            zx, zy, zz, ox, oy, oz = v[i:i + 6]
             ex, ey, ez = px - ox, py - oy, pz - oz
             lx, ly, lz = (zy * ez - zz * ey) * _MM_PER_DEG, (zz * ex - zx * ez) * _MM_PER_DEG, (zx * ey - zy * ex) * _MM_PER_DEG
             s_out.append(wp * (lx * dx + ly * dy + lz * dz) + wr * (zx * rx + zy * ry + zz * rz))

@@ -240,12 +240,15 @@ class _ChainEmitter:
         return f if c == 1.0 else f"-{f}" if c == -1.0 else f"{float(c)!r}*{f}"
 
 
-def compile_chain(consts64: torch.Tensor) -> Callable[[list, list], tuple]:
+def compile_chain(consts64: torch.Tensor, axes: bool = False) -> Callable[[list, list], tuple]:
     """The forward kinematics ``C_0 Rz(q_1) C_1 ... Rz(q_n) C_n`` of folded float64 constants
     (``Robot.folded_transforms``) as one generated Python function ``fk(cos, sin)`` -> the pose's
     rows 0-2 as 12 floats, row-major: straight-line arithmetic on floats, the exact zeros and
     unit factors of the constants (a UR arm's are mostly permutations) folded away. The same
-    product as :class:`SampleKinematics` in a few microseconds instead of a dozen NumPy calls."""
+    product as :class:`SampleKinematics` in a few microseconds instead of a dozen NumPy calls.
+    ``axes``: then, per joint i, its axis ``z_i`` and origin ``o_i`` in the base frame (6 floats
+    each: columns 2 and 3 of ``C_0 Rz(q_1) ... C_{i-1}``, which ``Rz(q_i)`` leaves alone), the
+    pose Jacobian's ingredients (:func:`ur10fd.sim.jacobian.chain_frames`)."""
     C = consts64.to(torch.float64).numpy()
     dof = C.shape[0] - 1
     em = _ChainEmitter()
@@ -254,15 +257,19 @@ def compile_chain(consts64: torch.Tensor) -> Callable[[list, list], tuple]:
         return (e[0] * coef, e[1] + ((var,) if var else ()))
 
     A = [[(float(C[0, r, j]), ()) for j in range(4)] for r in range(3)]
+    frames = []
     for i in range(dof):
         c, s = f"c{i}", f"s{i}"
+        if axes:
+            frames += [A[r][2] for r in range(3)] + [A[r][3] for r in range(3)]
         B = [[em.entry([times(a[0], 1.0, c), times(a[1], 1.0, s)]),  # T Rz(q): columns 0 and 1 turn
               em.entry([times(a[1], 1.0, c), times(a[0], -1.0, s)]), a[2], a[3]] for a in A]
         K = C[i + 1]
         A = [[em.entry([times(b[k], float(K[k, j])) for k in range(3)] + ([b[3]] if j == 3 else []))
               for j in range(4)] for b in B]  # T C_i (rows 0-2 of a rigid transform)
     unpack = [f"    {', '.join(f'{x}{i}' for i in range(dof))}{',' if dof == 1 else ''} = {x}" for x in ("c", "s")]
-    out = ", ".join(_ChainEmitter._term(*A[r][j]) for r in range(3) for j in range(4))
+    out = ", ".join([_ChainEmitter._term(*A[r][j]) for r in range(3) for j in range(4)]
+                    + [_ChainEmitter._term(*e) for e in frames])
     src = "\n".join(["def fk(c, s):", *unpack, *em.lines, f"    return ({out})"])
     namespace: dict = {}
     exec(compile(src, "<ur10fd.sim.fk.compile_chain>", "exec"), namespace)  # noqa: S102 (our own numbers only)
