@@ -3,7 +3,6 @@ samples a decision has seen, detection delays after an onset, false alarms befor
 ``baseline.*`` options and ``baseline.task`` (a baseline's answers scored as a task's outputs:
 ``Task.encode``), and their one-line refusals."""
 
-import math
 from types import SimpleNamespace
 
 import pytest

@@ -160,3 +160,26 @@ def test_a_rerun_sweep_is_refused_or_moved_aside_whole(tmp_path):
     job = sweep / "experiment=quick,freq=50"
     assert json.loads((job / "error.json").read_text())["status"] == "failed"
     assert not (job / "metrics.json").exists()
+
+
+def test_a_sweep_job_whose_folder_name_would_be_too_long_gets_a_short_one(tmp_path):
+    from ur10fd.jobs.entry import NAME_MAX, sweep_subdir
+
+    short = "freq=50,seed=1"
+    assert sweep_subdir(short, 3) == short and sweep_subdir("", 0) == "" and sweep_subdir(None, 0) == ""
+    long = ",".join(f"measurement.bias_mm=[{i}.0,0.0,0.0]" for i in range(12))
+    assert len(long) > NAME_MAX
+    name = sweep_subdir(long, 7)
+    assert name.startswith("job7-") and len(name) == len("job7-") + 10 and name == sweep_subdir(long, 7)
+    assert sweep_subdir(long + "x", 7) != name
+    # a real sweep with many overrides: Hydra's key=value,... name would exceed a file name
+    ov = ["figures=false", "measurement=noisy", "measurement.position_mm=0.0", "measurement.orientation_deg=0.0",
+          "measurement.quantisation_deg=0.0", "measurement.bias_mm=[0.0,0.0,0.0]", "measurement.bias_deg=[0.0,0.0,0.0]",
+          "disturbance.amplitude_deg=0.0", "disturbance.freq_hz=1.0", "onset_s=0.0", "fault_deg=0.5", "seed=0",
+          "which=best", "split=all", "window=1", "freq=50,200"]
+    r = cli("evaluate", ["-m", "checkpoint=study", *ov, f"hydra.sweep.dir={tmp_path / 'sw'}"], tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    jobs = sorted(p for p in (tmp_path / "sw").iterdir() if p.is_dir())
+    assert [p.name[:5] for p in jobs] == ["job0-", "job1-"]
+    freqs = sorted(json.loads((p / "metrics.json").read_text())["scenario"]["freq"] for p in jobs)
+    assert freqs == [50.0, 200.0] and all((p / ".hydra" / "overrides.yaml").is_file() for p in jobs)

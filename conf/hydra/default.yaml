@@ -6,7 +6,7 @@ run:
   dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}-${ur10fd_uid:}
 sweep:
   dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}-${ur10fd_uid:}
-  subdir: ${hydra.job.override_dirname}
+  subdir: ${ur10fd_subdir:${hydra.job.override_dirname},${hydra.job.num}}  # job<num>-<hash> where the name would be too long
 job:
   chdir: false
   config:

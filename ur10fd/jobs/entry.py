@@ -40,6 +40,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import functools
+import hashlib
 import json
 import logging
 import os
@@ -79,6 +80,23 @@ LOCK, SWEEP_LOCK = ".ur10fd.lock", ".ur10fd-sweep.lock"
 # The random part of the default folder names: cached per config like ${now:}, so a run (or a
 # whole sweep, whose jobs copy the cache) resolves it once.
 OmegaConf.register_new_resolver("ur10fd_uid", lambda: secrets.token_hex(3), use_cache=True, replace=True)
+
+#: The longest file-name component most file systems take, bytes.
+NAME_MAX = 255
+
+
+def sweep_subdir(name, num) -> str:
+    """A sweep job's folder below the sweep's (``${ur10fd_subdir:...}`` in ``conf/hydra``): Hydra's
+    ``override_dirname`` (``key=value,...``), or, where a component of it would be longer than a
+    file name may be (many or long overrides), ``job<num>-<10 hex of its SHA-1>``; the job's
+    overrides are in its ``.hydra/overrides.yaml`` either way."""
+    name = "" if name is None else str(name)
+    if all(len(part.encode()) <= NAME_MAX for part in name.split("/")):
+        return name
+    return f"job{num}-{hashlib.sha1(name.encode()).hexdigest()[:10]}"
+
+
+OmegaConf.register_new_resolver("ur10fd_subdir", sweep_subdir, replace=True)
 
 
 # ---- run folders -----------------------------------------------------------------------------
