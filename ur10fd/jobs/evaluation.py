@@ -244,11 +244,9 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
     over each whole run (a sequence model causally from the run's first sample) and the task's
     targets (``targets_from`` the samples: masks and offsets), every sample; with a multi-joint
     fault kind the runs are every faulty-joint subset it can draw (:func:`ur10fd.learn.data.run_masks`)."""
-    if not getattr(diag, "returns_posteriors", True):
-        return _score_outputs(diag, plant, motions, sample_hz, seed, task)
-    if native_window and (task.name != "fault_class" or run_masks(plant).shape[0] != plant.dof + 1
-                          or getattr(diag, "joints", "one") == "all" or getattr(diag, "max_faulty", 1) != 1):
-        return _score_outputs(diag, plant, motions, sample_hz, seed, task, window=window)
+    if not diag.returns_posteriors or (native_window and (task.name != "fault_class"
+                                                          or run_masks(plant).shape[0] != plant.dof + 1)):
+        return _score_outputs(diag, plant, motions, sample_hz, seed, task, window, answers=native_window)
     masks = class_masks(plant.dof)
     out, targets, q_kept, rows = [], [], [], _Rows()
     for i, motion in enumerate(motions):
@@ -266,19 +264,18 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
     return torch.cat(out), torch.cat(targets), torch.cat(q_kept), rows.done()
 
 
-def _score_outputs(diag, plant, motions, sample_hz: float, seed: int, task, window: int = 1):
-    """Every run's outputs in the task's form: a model's raw outputs over the whole run, or a
-    baseline's named ``results`` encoded for the task (:meth:`ur10fd.learn.tasks.Task.encode`),
-    scored where its window is full."""
+def _score_outputs(diag, plant, motions, sample_hz: float, seed: int, task, window: int = 1, answers: bool = False):
+    """Every run's outputs in the task's form: a model's raw outputs over the whole run, or
+    (``answers``: a baseline) its named ``results`` encoded for the task
+    (:meth:`ur10fd.learn.tasks.Task.encode`), scored where its window is full."""
     masks = run_masks(plant)
-    baseline = hasattr(diag, "results") and not hasattr(diag, "outputs")
     out, targets, q_kept, rows = [], [], [], _Rows()
     for i, motion in enumerate(motions):
         g = torch.Generator().manual_seed(seed * 1_000_003 + i)
         for c in range(masks.shape[0]):
             s = plant.along(motion, sample_hz, masks[c:c + 1], g)
             keep = windows.full_windows(len(s), window)
-            if baseline:
+            if answers:
                 out.append(task.encode(diag.results(s.q_cmd_rad, s.pose, s.t_s))[keep])
             else:
                 out.append(diag.outputs(s.q_cmd_rad, s.pose, s.t_s)[keep])
@@ -296,8 +293,8 @@ class _Rows:
         self.run, self.k, self.t_s = [], [], []
 
     def add(self, t_s: torch.Tensor, keep: torch.Tensor) -> None:
-        n = int(keep.sum()) if keep.dtype == torch.bool else len(keep)
-        self.run.append(torch.full((n,), len(self.run), dtype=torch.int64))
+        """One run's samples ``t_s`` and the (bool) rows of it that are scored."""
+        self.run.append(torch.full((int(keep.sum()),), len(self.run), dtype=torch.int64))
         self.k.append((torch.arange(len(t_s)) + 1)[keep])
         self.t_s.append(t_s.to(torch.float64)[keep])
 

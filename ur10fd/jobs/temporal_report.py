@@ -125,18 +125,21 @@ def _by_k_section(steady: list[dict]) -> list[str]:
         seq = [e for e in es if label(e) == SEQ_MODEL]
         if not seq:
             continue
-        ks = sorted(int(k) for k in seq[0]["by_time"]["accuracy_at"])
+        bt, hz = seq[0]["by_time"], float(seq[0]["scenario"]["freq"])
         bayes = {int(e["window"]): e for e in es if label(e) == "bayes"}
-        ks = [k for k in ks if k in bayes or k <= max(bayes, default=0)] or ks
-        n = seq[0]["by_time"]["n_at"][str(ks[0])] if str(ks[0]) in seq[0]["by_time"]["n_at"] else "–"
+        top = max(bayes, default=None)  # the rows up to the longest bound run (all of them without one)
+        ks = [k for k in sorted(int(k) for k in bt["accuracy_at"]) if top is None or k <= top]
+        if not ks:
+            continue
         out += [f"\n## Accuracy after k samples: {size:g} deg, noise {_noise_text(nz)}\n",
                 f"Accuracy (%) of the decision at the k-th sample of each run (the rows that have seen exactly k "
-                f"samples: {n} runs, {seq[0]['n_motions']} motions x every class); `bayes`: its window of k on the "
-                "same rows (the bound from those k samples); `gap`: the model minus the bound, points.\n",
-                "| k (samples) | time at 125 Hz ms | " + f"{SEQ_MODEL} | bayes (window k) | gap |", "| --- | --- | --- | --- | --- |"]
-        hz = float(seq[0]["scenario"]["freq"])
+                f"samples: {bt['n_at'][str(ks[0])]} runs, {seq[0]['n_motions']} motions x every class); `bayes`: its "
+                "window of k on the same rows (the bound from those k samples); `gap`: the model minus the bound, "
+                "points.\n",
+                f"| k (samples) | time at {hz:g} Hz ms | {SEQ_MODEL} | bayes (window k) | gap |",
+                "| --- | --- | --- | --- | --- |"]
         for k in ks:
-            a = seq[0]["by_time"]["accuracy_at"].get(str(k))
+            a = bt["accuracy_at"].get(str(k))
             b = bayes.get(k)
             bk = None if b is None else b["by_time"]["accuracy_at"].get(str(k))
             gap = "–" if a is None or bk is None else f"{100 * (a - bk):+.2f}"

@@ -56,7 +56,7 @@ import numpy as np
 import torch
 
 from ur10fd import _checks
-from ur10fd.learn.features import rotvec_deg
+from ur10fd.learn.features import pose_residual
 from ur10fd.learn.windows import causal_window_sum, record_starts
 from ur10fd.registry import Registry
 from ur10fd.sim.faults import subset_masks
@@ -160,6 +160,12 @@ class Baseline:
     @property
     def n_classes(self) -> int:
         return self.robot.dof + 1
+
+    @property
+    def returns_posteriors(self) -> bool:
+        """Whether :meth:`diagnose` gives the single-fault posteriors (N, dof + 1), as a per-sample
+        classifier does; otherwise it gives the mapping of named results."""
+        return True
 
     def _inputs(self, q_cmd_rad, pose, t_s) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(q (N, dof), pose (N, 4, 4), record starts (N,)) float64 / int64, or a one-line ValueError."""
@@ -296,6 +302,10 @@ class Bayes(Baseline):
             out[a:a + m] = -(wp * (ep * ep).sum(-1) + wr * ang * ang)
         return out
 
+    @property
+    def returns_posteriors(self) -> bool:
+        return self.max_faulty == 1
+
     def subset_log_posteriors(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
         """(N, S) log posteriors of the faulty-joint subsets :attr:`subset_masks` (S, dof): per
         (subset, sign combination) the window's log-likelihoods, the 2^k sign combinations of a
@@ -427,12 +437,16 @@ class LeastSquares(Baseline):
         self.source = (f"ls(threshold_deg={_g(self.threshold_deg)}, position_mm={_g(self.position_mm)}, "
                        f"orientation_deg={_g(self.orientation_deg)}{extra})")
 
+    @property
+    def returns_posteriors(self) -> bool:
+        return self.joints == "one"
+
     # ---- pieces ------------------------------------------------------------------------------
     @staticmethod
     def residual(T_model: torch.Tensor, T_meas: torch.Tensor) -> torch.Tensor:
-        """(..., 6) ``[p_meas - p mm, rotvec(R_meas R^T) deg]`` of poses (..., 4, 4)."""
-        ep = (T_meas[..., :3, 3] - T_model[..., :3, 3]) * 1000.0
-        return torch.cat((ep, rotvec_deg(T_meas[..., :3, :3] @ T_model[..., :3, :3].transpose(-1, -2))), dim=-1)
+        """(..., 6) ``[p_meas - p mm, rotvec(R_meas R^T) deg]`` of poses (..., 4, 4)
+        (:func:`ur10fd.learn.features.pose_residual`)."""
+        return pose_residual(T_meas, T_model)
 
     def _linear_sums(self, q: torch.Tensor, T: torch.Tensor):
         """Per sample: (J^T W r (N, dof), diag J^T W J (N, dof), r^T W r (N,)) at q_cmd."""

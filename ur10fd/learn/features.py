@@ -181,6 +181,14 @@ def relative_rotation(pose: torch.Tensor, nominal: torch.Tensor) -> torch.Tensor
     return pose[..., :3, :3] @ nominal[..., :3, :3].transpose(-1, -2)
 
 
+def pose_residual(pose: torch.Tensor, model: torch.Tensor) -> torch.Tensor:
+    """(..., 6) the measured pose against a model pose, in the base frame: ``p_meas - p`` mm and
+    the rotation vector of ``R_meas R^T`` deg (the residual kinds' first 6 values, and what the
+    ``ls`` / ``bayes`` baselines fit)."""
+    dp = (pose[..., :3, 3] - model[..., :3, 3]) * 1000.0
+    return torch.cat((dp, rotvec_deg(relative_rotation(pose, model))), dim=-1)
+
+
 # --------------------------------------------------------------------------------------------
 # The kinds
 # --------------------------------------------------------------------------------------------
@@ -234,8 +242,7 @@ def residual(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor) -> 
     """The measured pose against the nominal pose of the commanded joints, in the base frame:
     ``p_meas - p_nom`` mm (3), the rotation vector of ``R_meas R_nom^T`` deg (3), then
     ``sin(q_cmd)``, ``cos(q_cmd)`` (dof each); (..., 6 + 2 dof)."""
-    dp = (pose[..., :3, 3] - nominal[..., :3, 3]) * 1000.0
-    return torch.cat((dp, rotvec_deg(relative_rotation(pose, nominal)), torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)
+    return torch.cat((pose_residual(pose, nominal), torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)
 
 
 @register_feature("residual_6d", residual_6d_names, needs_nominal=True, needs_q_cmd=True)
@@ -266,8 +273,8 @@ def residual_polar(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tenso
     joint's axis and lever, its log-magnitudes ``log|delta| + log|J_j|`` separate a joint whose
     axis is parallel to another's (the UR10's wrist 2 and base) by the difference of their lever
     arms."""
-    dp = (pose[..., :3, 3] - nominal[..., :3, 3]) * 1000.0
-    dr = rotvec_deg(relative_rotation(pose, nominal))
+    r = pose_residual(pose, nominal)
+    dp, dr = r[..., :3], r[..., 3:]
     np_, nr = dp.norm(dim=-1, keepdim=True), dr.norm(dim=-1, keepdim=True)
     up, ur = dp / (np_ + POLAR_FLOOR_MM), dr / (nr + POLAR_FLOOR_DEG)
     Rt = nominal[..., :3, :3].transpose(-1, -2)
@@ -291,12 +298,6 @@ JOINT_LS_ITERS = 2
 
 def _weights(dtype) -> torch.Tensor:
     return torch.tensor([EVIDENCE_MM ** -2] * 3 + [EVIDENCE_DEG ** -2] * 3, dtype=dtype)
-
-
-def _pose_residual(pose: torch.Tensor, model: torch.Tensor) -> torch.Tensor:
-    """(..., 6) ``[p_meas - p mm, rotvec(R_meas R^T) deg]``."""
-    dp = (pose[..., :3, 3] - model[..., :3, 3]) * 1000.0
-    return torch.cat((dp, rotvec_deg(relative_rotation(pose, model))), dim=-1)
 
 
 def _jacobian(robot, q: torch.Tensor, with_pose: bool = False):
@@ -324,7 +325,7 @@ def evidence(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor, rob
     against "no fault" is ``d s_j - d^2 n_j / 2`` to first order, and over a window the sums of
     ``s_j`` and ``n_j``: they are the sufficient statistics of the single-fault question, so a
     sequence model need only add them up and compare, not learn the arm's Jacobian."""
-    r = _pose_residual(pose, nominal)
+    r = pose_residual(pose, nominal)
     J = _jacobian(robot, q_cmd).to(pose.dtype)
     WJ = J * _weights(pose.dtype)[:, None]
     s = (WJ * r[..., :, None]).sum(-2)
@@ -345,7 +346,7 @@ def joint_ls(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor, rob
     ``joints=all``, window 1); then ``sin(q_cmd)``, ``cos(q_cmd)``; (..., 6 + 3 dof). ``d`` is
     true minus commanded; where the pose does not pin every joint down (a singular configuration,
     an arm of more than 6 joints) the prior pulls the unobserved part to zero."""
-    r = _pose_residual(pose, nominal)
+    r = pose_residual(pose, nominal)
     q = q_cmd.to(torch.float64)
     T_meas = pose.to(torch.float64)
     w = _weights(torch.float64)
@@ -356,6 +357,6 @@ def joint_ls(pose: torch.Tensor, nominal: torch.Tensor, q_cmd: torch.Tensor, rob
         J, T = _jacobian(robot, q + torch.deg2rad(d), with_pose=True)
         WJ = J * w[:, None]
         A = WJ.transpose(-1, -2) @ J
-        b = (WJ * _pose_residual(T_meas, T)[..., :, None]).sum(-2)
+        b = (WJ * pose_residual(T_meas, T)[..., :, None]).sum(-2)
         d = d + torch.linalg.solve(A + P, (b - d @ P)[..., None])[..., 0]
     return torch.cat((r, d.to(pose.dtype), torch.sin(q_cmd), torch.cos(q_cmd)), dim=-1)

@@ -287,6 +287,15 @@ def _fresh(trajectory: Trajectory, fresh_motions: Optional[bool]) -> bool:
     return bool(fresh_motions)
 
 
+def _motion_args(plant: Plant, trajectory: Trajectory, n_motions, sample_hz, onset_prob, fresh_motions):
+    """:func:`plant_motions` / :func:`plant_runs`' shared arguments, checked: (n, sample_hz,
+    onset_prob, fresh)."""
+    if trajectory.dof != plant.dof:
+        raise ValueError(f"trajectory has {trajectory.dof} joints but robot {plant.robot.name!r} has {plant.dof}")
+    return (_checks.integer("n_motions", n_motions, 1, MAX_MOTIONS), _checks.positive("sample_hz", sample_hz),
+            _onset_prob(onset_prob), _fresh(trajectory, fresh_motions))
+
+
 def plant_motions(plant: Plant, trajectory: Trajectory, sample_hz: float, n_motions: int,
                   feature: str = "residual", classes: Optional[Sequence[int]] = None, seed: int = 0,
                   onset_prob: float = 0.0, fresh_motions: Optional[bool] = None) -> MotionSet:
@@ -304,12 +313,7 @@ def plant_motions(plant: Plant, trajectory: Trajectory, sample_hz: float, n_moti
     on top). Random draws from a generator seeded with ``seed``, per motion in this order: the
     motion's seed, its faulty joints (multi-joint kinds), the onset (if ``onset_prob`` > 0), the
     plant's. (:func:`plant_runs`: every motion in every class instead.)"""
-    n = _checks.integer("n_motions", n_motions, 1, MAX_MOTIONS)
-    sample_hz = _checks.positive("sample_hz", sample_hz)
-    onset_prob = _onset_prob(onset_prob)
-    fresh = _fresh(trajectory, fresh_motions)
-    if trajectory.dof != plant.dof:
-        raise ValueError(f"trajectory has {trajectory.dof} joints but robot {plant.robot.name!r} has {plant.dof}")
+    n, sample_hz, onset_prob, fresh = _motion_args(plant, trajectory, n_motions, sample_hz, onset_prob, fresh_motions)
     multi = _multi_joint(plant, classes)
     pool = _classes(plant, classes)
     feats = get_features(feature)
@@ -353,12 +357,7 @@ def plant_runs(plant: Plant, trajectory: Trajectory, sample_hz: float, n_motions
     run. ``label``: the run's class where at most one joint is faulty, the number of faulty joints
     with a multi-joint fault kind. Random draws from one generator seeded with ``seed``: per
     motion its seed, then per run its onset (if ``onset_prob`` > 0) and the plant's."""
-    n = _checks.integer("n_motions", n_motions, 1, MAX_MOTIONS)
-    sample_hz = _checks.positive("sample_hz", sample_hz)
-    onset_prob = _onset_prob(onset_prob)
-    fresh = _fresh(trajectory, fresh_motions)
-    if trajectory.dof != plant.dof:
-        raise ValueError(f"trajectory has {trajectory.dof} joints but robot {plant.robot.name!r} has {plant.dof}")
+    n, sample_hz, onset_prob, fresh = _motion_args(plant, trajectory, n_motions, sample_hz, onset_prob, fresh_motions)
     if not isinstance(masks, torch.Tensor) or masks.dtype != torch.bool or masks.ndim != 2 \
             or masks.shape[1] != plant.dof or masks.shape[0] < 1:
         raise ValueError(f"masks must be a (K, {plant.dof}) bool tensor of faulty-joint sets, K >= 1")

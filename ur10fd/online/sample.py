@@ -121,18 +121,7 @@ class SampleDiagnoser:
     """
 
     def __init__(self, diagnoser: Diagnoser, fast: bool = True, check: bool = True, robot: Optional[Robot] = None):
-        self.diagnoser = diagnoser
-        self.features: FeatureKind = get_features(diagnoser.feature)
-        self.dof = diagnoser.robot_dof
-        if robot is not None and robot.dof != self.dof:
-            raise ValueError(f"robot {robot.name!r} has {robot.dof} joints but {diagnoser.source} diagnoses {self.dof}")
-        self.robot = robot
-        if self.robot is None and self.features.needs_nominal:
-            self.robot = diagnoser.robot  # the trained arm: the nominal poses are its FK
-        self._kin: Optional[SampleKinematics] = None
-        self._chain: Optional[Callable] = None  # the compiled chain with the joints' axes (evidence's Jacobian)
-        self.feature_names = self.features.feature_names(self.dof)
-        self.n_features = len(self.feature_names)
+        self._bind(diagnoser, robot)
         self.n_classes = len(diagnoser.class_names) or self.dof + 1
         model = diagnoser.model
         self.dtype = next(model.parameters()).dtype
@@ -153,7 +142,7 @@ class SampleDiagnoser:
             self._offset, self._scale, self._clip = affine
             self._np_dtype = np_dtype
             if self.features.needs_nominal:  # the nominal pose: the chain compiled to straight-line floats
-                self._fk = compile_chain(self.robot.folded_transforms)
+                self._fk = compile_chain(self.robot.folded_transforms, axes=self.features.name == "evidence")
             self._u = np.empty(self.n_features, dtype=np_dtype)
             self._gain = model.in_gain.detach().numpy().astype(np_dtype)
             self._bias = model.in_bias.detach().numpy().astype(np_dtype)
@@ -166,6 +155,21 @@ class SampleDiagnoser:
             self._p = np.empty(self.n_classes, dtype=np_dtype)
         if check:
             self._self_check()
+
+    def _bind(self, diagnoser: Diagnoser, robot: Optional[Robot]) -> None:
+        """The diagnoser, its feature kind and names, and the arm (``robot``; default the trained
+        one where the features need the nominal pose): what every per-sample diagnoser starts from."""
+        self.diagnoser = diagnoser
+        self.features: FeatureKind = get_features(diagnoser.feature)
+        self.dof = diagnoser.robot_dof
+        if robot is not None and robot.dof != self.dof:
+            raise ValueError(f"robot {robot.name!r} has {robot.dof} joints but {diagnoser.source} diagnoses {self.dof}")
+        self.robot = robot
+        if self.robot is None and self.features.needs_nominal:
+            self.robot = diagnoser.robot  # the trained arm: the nominal poses are its FK
+        self._kin: Optional[SampleKinematics] = None
+        self.feature_names = self.features.feature_names(self.dof)
+        self.n_features = len(self.feature_names)
 
     def _fast_supported(self, model) -> bool:
         if self.features.name not in FAST_FEATURES or not isinstance(model, FeedForward):
@@ -245,7 +249,8 @@ class SampleDiagnoser:
         q = q_cmd.tolist() if isinstance(q_cmd, np.ndarray) else [float(v) for v in q_cmd]
         sin, cos = [math.sin(v) for v in q], [math.cos(v) for v in q]
         if nominal is None:
-            a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = self._fk(cos, sin)
+            self._chain_out = v = self._fk(cos, sin)  # evidence's chain: the joints' axes follow the pose
+            a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = v[:12]
         else:
             (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23) = nominal[:3].tolist()
         (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23) = pose[:3].tolist()
@@ -294,9 +299,7 @@ class SampleDiagnoser:
         dof = self.dof
         dx, dy, dz, rx, ry, rz = res[:6]
         sin, cos = res[6:6 + dof], res[6 + dof:]
-        if self._chain is None:  # the chain with every joint's axis and origin, compiled once
-            self._chain = compile_chain(self.robot.folded_transforms, axes=True)
-        v = self._chain(cos, sin)
+        v = self._chain_out if nominal is None else self._fk(cos, sin)  # one chain evaluation a sample
         px, py, pz = v[3], v[7], v[11]
         wp, wr = _EVIDENCE_WP, _EVIDENCE_WR
         s_out, n_out = [], []

@@ -20,7 +20,6 @@ import numpy as np
 import torch
 
 from ur10fd.io.checkpoint import Diagnoser
-from ur10fd.learn.features import FeatureKind, get_features
 from ur10fd.learn.tasks import FaultClass, FaultHeads, FaultMultilabel, FaultSize
 from ur10fd.online.npstream import TorchStep, numpy_step
 from ur10fd.online.sample import FAST_FEATURES, SampleDiagnoser, _affine_scaler, check_motion
@@ -113,18 +112,7 @@ class StreamDiagnoser(SampleDiagnoser):
     """
 
     def __init__(self, diagnoser: Diagnoser, fast: bool = True, check: bool = True, robot: Optional[Robot] = None):
-        self.diagnoser = diagnoser
-        self.features: FeatureKind = get_features(diagnoser.feature)
-        self.dof = diagnoser.robot_dof
-        if robot is not None and robot.dof != self.dof:
-            raise ValueError(f"robot {robot.name!r} has {robot.dof} joints but {diagnoser.source} diagnoses {self.dof}")
-        self.robot = robot
-        if self.robot is None and self.features.needs_nominal:
-            self.robot = diagnoser.robot
-        self._kin = None
-        self._chain = None
-        self.feature_names = self.features.feature_names(self.dof)
-        self.n_features = len(self.feature_names)
+        self._bind(diagnoser, robot)
         self.sequence = bool(diagnoser.sequence)
         self.task = diagnoser.task_kind
         self.answers = tuple(n for n in ANSWERS if n in diagnoser.answers)
@@ -149,7 +137,7 @@ class StreamDiagnoser(SampleDiagnoser):
         if self.fast_features:
             self._offset, self._scale, self._clip = affine
             if self.features.needs_nominal:
-                self._fk = compile_chain(self.robot.folded_transforms)
+                self._fk = compile_chain(self.robot.folded_transforms, axes=self.features.name == "evidence")
         step = numpy_step(model) if fast else None
         self._step = step if step is not None else TorchStep(model, self.sequence)
         self.stream = "torch" if isinstance(self._step, TorchStep) else "numpy"
