@@ -3,6 +3,7 @@ first line) and how many tests it holds, fast and slow, as pytest collects them.
 
     python scripts/test_inventory.py            # print the table
     python scripts/test_inventory.py --check    # exit 1 if README.md's table differs
+    python scripts/test_inventory.py --write    # replace README.md's table with the collected one
 """
 
 import argparse
@@ -42,12 +43,21 @@ def table() -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--write", action="store_true")
+    args = ap.parse_args()
     text = table()
-    if not ap.parse_args().check:
+    if not (args.check or args.write):
         print(text)
         return 0
     readme = (REPO / "README.md").read_text()
     inside = readme.split(BEGIN, 1)[1].split(END, 1)[0].strip() if BEGIN in readme else ""
+    if args.write:
+        if BEGIN not in readme:
+            print(f"README.md has no {BEGIN} marker")
+            return 1
+        head, rest = readme.split(BEGIN, 1)
+        (REPO / "README.md").write_text(f"{head}{BEGIN}\n{text}\n{END}{rest.split(END, 1)[1]}")
+        return 0
     if inside != text:
         print("README.md's test table is stale: run python scripts/test_inventory.py and paste it between the markers")
         return 1
