@@ -47,3 +47,14 @@ def test_the_wheel_builds_without_warnings_and_holds_every_module(tmp_path):
     assert source - names == set()
     confs = {"ur10fd/" + str(p.relative_to(REPO)) for p in (REPO / "conf").rglob("*.yaml")}
     assert confs - names == set()
+
+
+def test_entry_points_start_without_the_heavy_optional_imports():
+    """A refused command or a monitor never pays for torchmetrics (which pulls scipy.signal) or
+    pyplot: together 45 % of a job's start-up (issue 20); they load when first used."""
+    code = ("import sys, ur10fd.train, ur10fd.evaluate, ur10fd.monitor, ur10fd.export; "
+            "print(sorted(m for m in ('torchmetrics', 'matplotlib.pyplot', 'scipy.signal') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       cwd=REPO, env={**__import__("os").environ, "PYTHONPATH": str(REPO)})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "[]"

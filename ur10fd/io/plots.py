@@ -5,15 +5,21 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+def _plt():
+    """pyplot on the headless Agg backend, imported when a figure is first drawn (a second of
+    start-up that a refused command or a job without figures never needs)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def confusion_figure(cm: Sequence[Sequence[int]], names: Sequence[str], title: str = "Confusion matrix"):
     n = len(names)
-    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * n, 0.8 + 0.7 * n))
+    fig, ax = _plt().subplots(figsize=(1.0 + 0.75 * n, 0.8 + 0.7 * n))
     ax.imshow(cm, cmap="Blues")
     peak = max(max(r) for r in cm) or 1
     for i in range(n):
@@ -31,7 +37,7 @@ def confusion_figure(cm: Sequence[Sequence[int]], names: Sequence[str], title: s
 
 def roc_figure(fpr: Sequence, tpr: Sequence, names: Sequence[str], aucs: Optional[Sequence[float]] = None,
                title: str = "One-vs-rest ROC"):
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    fig, ax = _plt().subplots(figsize=(5.5, 4.5))
     for k, name in enumerate(names):
         label = name if aucs is None else f"{name} (AUC {aucs[k]:.4f})"
         ax.plot(fpr[k].numpy(), tpr[k].numpy(), label=label, lw=1.2)
@@ -46,7 +52,7 @@ def roc_figure(fpr: Sequence, tpr: Sequence, names: Sequence[str], aucs: Optiona
 
 def curves_figure(history: Sequence[dict]):
     epochs = [h["epoch"] for h in history]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.5))
+    fig, (a1, a2) = _plt().subplots(1, 2, figsize=(9, 3.5))
     a1.plot(epochs, [h["train_loss"] for h in history], label="train")
     a1.plot(epochs, [h["val_loss"] for h in history], label="validation")
     a1.set_xlabel("epoch")
@@ -83,4 +89,11 @@ def png_bytes(fig) -> tuple[bytes, tuple[int, int]]:
 def save(fig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(png_bytes(fig)[0])
-    plt.close(fig)
+    _plt().close(fig)
+
+
+def __getattr__(name: str):
+    """``plots.plt``: pyplot (:func:`_plt`), imported on first use."""
+    if name == "plt":
+        return _plt()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

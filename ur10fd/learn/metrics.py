@@ -13,14 +13,15 @@ from __future__ import annotations
 import math
 
 import torch
-from torchmetrics.classification import (
-    MulticlassAccuracy,
-    MulticlassAUROC,
-    MulticlassConfusionMatrix,
-    MulticlassPrecision,
-    MulticlassRecall,
-    MulticlassROC,
-)
+
+
+def _tm():
+    """torchmetrics' classification metrics, imported when first scored: the package pulls in
+    scipy.signal and matplotlib (about 45 % of a job's start-up), which a refused command or a
+    monitor never needs."""
+    import torchmetrics.classification
+
+    return torchmetrics.classification
 
 
 def posteriors(logits: torch.Tensor) -> torch.Tensor:
@@ -35,7 +36,7 @@ def decide(post: torch.Tensor) -> torch.Tensor:
 
 def accuracy(logits: torch.Tensor, y: torch.Tensor) -> float:
     """Fraction of samples whose argmax is right (micro accuracy)."""
-    return MulticlassAccuracy(num_classes=logits.shape[-1], average="micro")(logits, y).item()
+    return _tm().MulticlassAccuracy(num_classes=logits.shape[-1], average="micro")(logits, y).item()
 
 
 def classification_metrics(logits: torch.Tensor, y: torch.Tensor) -> dict:
@@ -57,14 +58,14 @@ def classification_metrics(logits: torch.Tensor, y: torch.Tensor) -> dict:
     ce = torch.nn.functional.cross_entropy(logits, y).item()
     return {
         "n_samples": int(y.numel()),
-        "accuracy": MulticlassAccuracy(num_classes=C, average="micro")(post, y).item(),
-        "precision": MulticlassPrecision(num_classes=C, average="macro")(post, y).item(),
-        "recall": MulticlassRecall(num_classes=C, average="macro")(post, y).item(),
-        "auroc": MulticlassAUROC(num_classes=C, average="macro", thresholds=None)(post, y).item(),
+        "accuracy": _tm().MulticlassAccuracy(num_classes=C, average="micro")(post, y).item(),
+        "precision": _tm().MulticlassPrecision(num_classes=C, average="macro")(post, y).item(),
+        "recall": _tm().MulticlassRecall(num_classes=C, average="macro")(post, y).item(),
+        "auroc": _tm().MulticlassAUROC(num_classes=C, average="macro", thresholds=None)(post, y).item(),
         "cross_entropy": ce,
         "cross_entropy_per_element": ce / C,
-        "per_class_recall": MulticlassRecall(num_classes=C, average="none")(post, y).tolist(),
-        "confusion_matrix": MulticlassConfusionMatrix(num_classes=C)(post, y).tolist(),
+        "per_class_recall": _tm().MulticlassRecall(num_classes=C, average="none")(post, y).tolist(),
+        "confusion_matrix": _tm().MulticlassConfusionMatrix(num_classes=C)(post, y).tolist(),
     }
 
 
@@ -73,7 +74,7 @@ def roc_curves(logits: torch.Tensor, y: torch.Tensor) -> tuple[list, list]:
     post = posteriors(logits.detach().to(torch.float64))
     if not bool(torch.isfinite(post).all()):
         raise ValueError("the logits are not finite; refusing to draw ROC curves over them")
-    fpr, tpr, _ = MulticlassROC(num_classes=post.shape[-1], thresholds=None)(post, y)
+    fpr, tpr, _ = _tm().MulticlassROC(num_classes=post.shape[-1], thresholds=None)(post, y)
     return list(fpr), list(tpr)
 
 
