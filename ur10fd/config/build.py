@@ -10,6 +10,7 @@ from typing import Any, Optional
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from ur10fd import _checks
 from ur10fd.config.components import build, node_fields
 from ur10fd.io.checkpoint import feature_name
 from ur10fd.learn.features import FeatureKind
@@ -38,14 +39,20 @@ class Scenario:
 
 
 @functools.lru_cache(maxsize=16)
-def _robot(urdf: Optional[str], root_link: Optional[str], tip_link: Optional[str]) -> Robot:
-    return load_robot(urdf, root_link=root_link, tip_link=tip_link)
+def _robot(urdf: Optional[str], root_link: Optional[str], tip_link: Optional[str],
+           calibration: Optional[str] = None, stamp: Optional[tuple] = None) -> Robot:
+    return load_robot(urdf, root_link=root_link, tip_link=tip_link, calibration=calibration)
 
 
 def build_robot(node: DictConfig | dict) -> Robot:
-    """The ``robot`` node's arm (parsed once per process and node)."""
+    """The ``robot`` node's arm (parsed once per process and node; a calibration file again when it changed)."""
+    from ur10fd.sim.calibration import CalibrationError, file_stamp
+
+    calibration = node.get("calibration")
     try:
-        return _robot(node["urdf"], node.get("root_link"), node.get("tip_link"))
+        return _robot(node["urdf"], node.get("root_link"), node.get("tip_link"), calibration, file_stamp(calibration))
+    except CalibrationError as exc:
+        raise ValueError(f"robot.calibration={calibration!r}: {exc.reason}") from None
     except ValueError as exc:
         raise ValueError(f"robot.urdf={node['urdf']!r}: {exc}") from None
 
@@ -58,7 +65,7 @@ def build_scenario(cfg: DictConfig, own_motion: bool = True) -> Scenario:
     if traj.dof != robot.dof:
         raise ValueError(f"trajectory has {traj.dof} joints but robot {cfg.robot.urdf!r} has {robot.dof}: give "
                          f"trajectory.start_deg and end_deg {robot.dof} values each, or a motion made for the arm "
-                         "(trajectory=random)")
+                         "with features that work across motions (trajectory=random features=residual)")
     sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
                   build("features", cfg.features), float(cfg.freq))
     check_meaningful(sc, cfg, own_motion)
@@ -98,16 +105,12 @@ _BYTES_PER_ROW = 1024
 
 
 def memory_budget_bytes(cfg) -> float:
-    """The configured ``memory_budget_gb`` in bytes; null: half the machine's memory."""
-    import os
-
+    """The configured ``memory_budget_gb`` in bytes; null: half the machine's memory
+    (:func:`ur10fd._checks.memory_budget_bytes`)."""
     gb = cfg.get("memory_budget_gb")
     if gb is not None:
         return float(gb) * 2 ** 30
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2
-    except (ValueError, OSError, AttributeError):
-        return 8 * 2 ** 30
+    return _checks.memory_budget_bytes()
 
 
 def check_memory(cfg, sc: Scenario, classes: int, what: str, extra_bytes: float = 0.0) -> None:
@@ -233,7 +236,7 @@ def data_plan(cfg: DictConfig, sc: Scenario) -> DataPlan:
             raise ValueError(f"data.window={T} is not allowed with data.n_motions={n} time blocks: the "
                              f"{type(sc.trajectory).__name__.lower()} motion's {N} samples at freq={hz:g} give blocks "
                              f"of {N // n}; lower data.window or data.n_motions, raise freq, or use trajectory=random "
-                             "(many motions)")
+                             "features=residual (many motions, features that work across them)")
     sizes = _split_sizes(n, data.train_fraction, data.val_fraction)
     if min(sizes) < 1:
         part = ("train", "validation", "test")[sizes.index(min(sizes))]
@@ -377,7 +380,7 @@ def check_fault_knobs(cfg: DictConfig) -> None:
 
 
 def absolute_paths(cfg: DictConfig) -> None:
-    """File paths of a config (``robot.urdf`` when it names a file, ``trajectory.path``) made
+    """File paths of a config (``robot.urdf`` when it names a file, ``robot.calibration``, ``trajectory.path``) made
     absolute, so a checkpoint still finds them from another working folder."""
     from pathlib import Path
 
@@ -386,6 +389,9 @@ def absolute_paths(cfg: DictConfig) -> None:
     urdf = cfg.robot.get("urdf")
     if urdf and urdf not in shipped_robots() and Path(urdf).is_file():
         cfg.robot.urdf = str(Path(urdf).resolve())
+    calibration = cfg.robot.get("calibration")
+    if calibration and Path(calibration).is_file():
+        cfg.robot.calibration = str(Path(calibration).resolve())
     path = cfg.trajectory.get("path")
     if path and Path(path).is_file():
         cfg.trajectory.path = str(Path(path).resolve())

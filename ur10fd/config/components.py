@@ -53,11 +53,13 @@ class OptimProtocol:
 
 @dataclass
 class RobotNode:
-    """``robot/``: a shipped robot's name or a URDF file, and the chain's end links."""
+    """``robot/``: a shipped robot's name or a URDF file, the chain's end links, and a UR arm's own
+    calibration file (its joint origins replace the model's: ``ur10fd.sim.calibration``)."""
 
-    urdf: str = "ur10"  # ur10 | ur5 | ur3 | iiwa14 (shipped) or a path to a URDF file
+    urdf: str = "ur10"  # ur10 | ur5 | ur3 | iiwa14 | ur3e | ur5e | ur10e | ur16e | ur20 | ur30 (shipped) or a path to a URDF file
     root_link: Optional[str] = None  # null: the URDF's root link
     tip_link: Optional[str] = None  # null: the URDF's only leaf link
+    calibration: Optional[str] = None  # null: the nominal model; a UR arm's kinematics: YAML (ur_calibration's) for a shipped UR urdf
 
 
 GROUPS: dict[str, Group] = {

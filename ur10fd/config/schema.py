@@ -163,6 +163,13 @@ def _finite(v): return v is not None and math.isfinite(v)
 def _frac(v): return v is not None and 0 < v < 1
 
 
+def _readable_file(v) -> bool:
+    import os
+    from pathlib import Path
+
+    return isinstance(v, str) and Path(v).is_file() and os.access(v, os.R_OK)
+
+
 def _one_of(*allowed) -> tuple[Callable[[Any], bool], str]:
     return (lambda v: v in allowed), "one of " + ", ".join(allowed)
 
@@ -175,6 +182,8 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "onset_s": (_ge0, "a time >= 0 s"),
     "seed": (lambda v: 0 <= v < 2 ** 63, "an integer in [0, 2^63)"),
     "memory_budget_gb": (_gt0, "null (half the machine's memory) or a size > 0 GB"),
+    "robot.calibration": (_readable_file, "null (the nominal model) or a readable file: a UR arm's kinematics: YAML "
+                                          "(ur_calibration's), for robot.urdf a shipped UR arm"),
     "optim.schedule": _one_of("none", "cosine"),
     "optim.perf": _one_of("sample", "element"),
     "optim.min_lr_ratio": (lambda v: 0 < v <= 1, "a ratio in (0, 1]"),

@@ -6,12 +6,20 @@ parses them (its messages about unknown tags silenced) and builds the reference 
 (:meth:`Robot.fk_reference`). Side branches never reach it. The chain's fixed transforms and axes
 are then rebuilt in float64 from the URDF's own numbers, for pytorch-kinematics' chain and for
 the fast path (:meth:`Robot.fk`, a column program over the folded constants).
+
+A UR arm may be loaded with its own factory calibration (``load_robot("ur10e",
+calibration="my_robot_calibration.yaml")``, UR's ``kinematics:`` YAML,
+:mod:`ur10fd.sim.calibration`): the file's six joint origins replace the model's, through a URDF
+of the same layout, so the calibrated arm goes through the same parse and the same FK engines.
+``Robot.kinematics_hash`` names the kinematics: the file's hash, else a stable hash of the URDF
+chain's own numbers.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
+import hashlib
 import io
 import math
 import xml.etree.ElementTree as ET
@@ -22,6 +30,7 @@ from typing import Optional
 import torch
 
 from ur10fd.resources import urdf_dir
+from ur10fd.sim.calibration import UR_ARMS, UR_URDF_ARMS, Calibration, load_calibration, ur_urdf
 from ur10fd.sim.dh import DH_TABLES
 from ur10fd.sim.fk import FkProgram, fold_chain
 from ur10fd.sim.rotations import origin_matrix, unit_axis
@@ -34,20 +43,27 @@ _DEFAULT_AXIS = (1.0, 0.0, 0.0)
 
 
 def shipped_robots() -> tuple[str, ...]:
-    """Names ``load_robot`` accepts besides a path: ``urdf/<name>.urdf`` for each DH table."""
+    """The study's arms ``load_robot`` accepts by name: ``urdf/<name>.urdf`` for each DH table
+    (the other UR arms: :func:`shipped_ur_arms`)."""
     return tuple(DH_TABLES)
+
+
+def shipped_ur_arms() -> tuple[str, ...]:
+    """The further UR arms ``load_robot`` accepts by name (``urdf/<name>.urdf`` from UR's nominal
+    kinematics, :data:`ur10fd.sim.calibration.UR_ARMS`): ur3e, ur5e, ur10e, ur16e, ur20, ur30."""
+    return UR_URDF_ARMS
 
 
 def resolve_urdf(urdf: Optional[str | Path]) -> Path:
     """The URDF file of ``urdf``: None -> the UR10; a shipped name; else an existing file."""
     if urdf is None:
         return DEFAULT_URDF
-    if isinstance(urdf, str) and urdf in DH_TABLES:
+    if isinstance(urdf, str) and (urdf in DH_TABLES or urdf in UR_URDF_ARMS):
         return urdf_dir() / f"{urdf}.urdf"
     path = Path(urdf)
     if not path.is_file():
         raise ValueError(f"urdf {str(urdf)!r} does not exist and is not a shipped robot "
-                         f"(shipped: {', '.join(shipped_robots())})")
+                         f"(shipped: {', '.join(shipped_robots())}) nor a shipped UR arm ({', '.join(UR_URDF_ARMS)})")
     return path
 
 
@@ -165,12 +181,14 @@ class _Chain:
     pk_chain: object  # pytorch_kinematics.SerialChain, float64
 
 
-def _parse_chain(urdf: Optional[str | Path], root_link: Optional[str], tip_link: Optional[str]) -> _Chain:
+def _parse_chain(urdf: Optional[str | Path], root_link: Optional[str], tip_link: Optional[str],
+                 text: Optional[bytes] = None) -> _Chain:
+    """``urdf``'s chain; ``text``: the URDF's bytes instead of the file's (a calibrated UR arm)."""
     import pytorch_kinematics as pk
     from pytorch_kinematics.urdf_parser_py.urdf import URDF
 
     path = resolve_urdf(urdf)
-    robot, links, above = _read_tree(path, path.read_bytes())
+    robot, links, above = _read_tree(path, path.read_bytes() if text is None else text)
     root, tip, chain = select_chain(path, links, above, root_link, tip_link)
     data = _serial_urdf(robot, root, chain)
     try:  # the parser writes a line per unknown tag or attribute (gazebo, meshes, ...) to stderr
@@ -208,6 +226,32 @@ def _exact_pk_chain(c: _Chain) -> None:
     pk_chain.axes = axes
 
 
+def _chain_hash(joints) -> str:
+    """``nominal_<16 hex>``: SHA-256 of the chain's own numbers as the URDF gives them (joint names,
+    types, origins, axes; Python's exact float repr), the same on every machine."""
+    def nums(v):
+        return None if v is None else tuple(float(x) for x in v)
+
+    text = repr([(j.name, j.type, nums(j.origin.xyz) if j.origin is not None else None,
+                  nums(j.origin.rpy) if j.origin is not None else None, nums(j.axis)) for j in joints])
+    return "nominal_" + hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _calibrated_urdf(urdf, root_link, tip_link, calibration) -> tuple[str, Calibration, bytes]:
+    """(the UR arm's name, its checked calibration, the URDF of the calibrated chain)."""
+    name = "ur10" if urdf is None else urdf
+    if not (isinstance(name, str) and name in UR_ARMS):
+        raise ValueError(f"calibration= needs a shipped UR arm as urdf ({', '.join(UR_ARMS)}), got urdf={str(urdf)!r}")
+    for role, link, allowed in (("root_link", root_link, "base_link"), ("tip_link", tip_link, "tool0")):
+        if link not in (None, allowed):
+            raise ValueError(f"{role}={link!r} is not allowed with calibration=: the calibration is the whole "
+                             f"base_link-to-tool0 chain (leave {role} unset or give {allowed!r})")
+    cal = load_calibration(calibration, name)
+    note = (f"{name} with the calibration {cal.source or '(given in memory)'} (hash {cal.hash}), "
+            "by ur10fd.sim.calibration.ur_urdf")
+    return name, cal, ur_urdf(name, cal.origins, note=note).encode()
+
+
 def _limits(joints) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(lower rad, upper rad, velocity rad/s), each (dof,) float64; inf where the URDF has none."""
     lower, upper, vel = [], [], []
@@ -228,13 +272,25 @@ class Robot:
 
     ``fk(q)`` maps (N, dof) joint angles in radians to (N, 4, 4) root-to-tip poses in metres, in
     q's dtype (float32 or float64), on the CPU. ``urdf``: a URDF path or a shipped robot's name
-    (``shipped_robots()``), default the UR10; ``root_link``: default the URDF's root;
-    ``tip_link``: default the only leaf below the root.
+    (``shipped_robots()``, ``shipped_ur_arms()``), default the UR10; ``root_link``: default the
+    URDF's root; ``tip_link``: default the only leaf below the root. ``calibration``: a UR arm's
+    own ``kinematics:`` YAML (a path) or a :class:`ur10fd.sim.calibration.Calibration`, whose six
+    joint origins replace the model's (``T(q) = prod_i Origin_i Rz(q_i)``, base to tool0); a file
+    of another model or an inconsistent chain is refused in one line.
+
+    ``kinematics_hash``: the calibration's hash, else ``nominal_<hex>`` of the URDF chain's
+    numbers; ``calibration``: the :class:`Calibration` or None.
     """
 
     def __init__(self, urdf: Optional[str | Path] = None, root_link: Optional[str] = None,
-                 tip_link: Optional[str] = None):
-        c = _parse_chain(urdf, root_link, tip_link)
+                 tip_link: Optional[str] = None, calibration=None):
+        self.calibration: Optional[Calibration] = None
+        if calibration is None:
+            c = _parse_chain(urdf, root_link, tip_link)
+        else:
+            urdf, self.calibration, text = _calibrated_urdf(urdf, root_link, tip_link, calibration)
+            c = _parse_chain(urdf, None, None, text=text)
+        self.kinematics_hash: str = self.calibration.hash if self.calibration is not None else _chain_hash(c.joints)
         _exact_pk_chain(c)
         self.urdf_path, self.name, self.root_link, self.tip_link = c.path, c.name, c.root_link, c.tip_link
         self.chain = c.pk_chain
@@ -314,11 +370,14 @@ class Robot:
             if idx != 0 and jname in shifts:
                 offs[idx] = shifts[jname] @ offs[idx]
         moved.chain._static_offsets = offs
+        text = repr(sorted((k, tuple(float(v) for v in d)) for k, d in moves.items()))
+        moved.kinematics_hash = f"{self.kinematics_hash}+moved_{hashlib.sha256(text.encode()).hexdigest()[:8]}"
         return moved
 
     def __repr__(self) -> str:
+        cal = "" if self.calibration is None else f", calibration={str(self.calibration.source or self.calibration.hash)!r}"
         return (f"Robot({self.name!r}, dof={self.dof}, {self.root_link!r} -> {self.tip_link!r}, "
-                f"urdf={str(self.urdf_path)!r})")
+                f"urdf={str(self.urdf_path)!r}{cal})")
 
 
 def joint_label(robot: Optional["Robot"], j: int) -> str:
@@ -327,7 +386,8 @@ def joint_label(robot: Optional["Robot"], j: int) -> str:
 
 
 def load_robot(urdf: Optional[str | Path] = None, root_link: Optional[str] = None,
-               tip_link: Optional[str] = None) -> Robot:
+               tip_link: Optional[str] = None, calibration=None) -> Robot:
     """The chain from ``root_link`` to ``tip_link`` of ``urdf`` (a path or a shipped name:
-    ``ur10`` (default), ``ur5``, ``ur3``, ``iiwa14``); see :class:`Robot`."""
-    return Robot(urdf, root_link, tip_link)
+    ``ur10`` (default), ``ur5``, ``ur3``, ``iiwa14``, ``ur3e``, ``ur5e``, ``ur10e``, ``ur16e``,
+    ``ur20``, ``ur30``), with a UR arm's own ``calibration`` file if given; see :class:`Robot`."""
+    return Robot(urdf, root_link, tip_link, calibration)
