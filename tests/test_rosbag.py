@@ -182,7 +182,7 @@ def test_monitor_on_a_bag_matches_the_csv(tmp_path, robot, exported_path):
         if isinstance(x, dict):
             assert set(x) == set(y), where
             for k in x:
-                if k not in ("latency", "log"):
+                if k not in ("latency", "log", "notes"):  # notes: what each source's pose is
                     same(x[k], y[k], f"{where}.{k}")
         elif isinstance(x, list):
             assert len(x) == len(y), where
@@ -193,6 +193,7 @@ def test_monitor_on_a_bag_matches_the_csv(tmp_path, robot, exported_path):
         else:
             assert x == y, where
     same(s_csv, s_bag, "summary")
+    assert len(s_csv["notes"]) == len(s_bag["notes"]) == 1 and "/tf -> tool0_controller" in s_bag["notes"][0]
 
 
 def test_monitor_config_accepts_bags_and_checks_the_bag_keys(tmp_path, bag, exported_path):

@@ -2,19 +2,30 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import torch
 
 from ur10fd.config.build import Scenario, build_scenario
 from ur10fd.io.checkpoint import RATE_TOLERANCE, load_diagnoser
-from ur10fd.online.decision import DIAGNOSIS_FAILED, DecisionLogic, DecisionParams, JointHysteresis, JointParams
+from ur10fd.online.decision import (
+    DECLARED,
+    DIAGNOSIS_FAILED,
+    DecisionLogic,
+    DecisionParams,
+    JointHysteresis,
+    JointParams,
+)
 from ur10fd.online.sample import BaselineSample, SampleDiagnoser
 from ur10fd.online.sources import PoseLogSource, ScenarioSource
-from ur10fd.online.stream import run_stream, set_detection, summarise, summarise_joints
+from ur10fd.online.stream import alarm_events, held_decision, run_stream, set_detection, summarise, summarise_joints
 from ur10fd.online.streaming import StreamDiagnoser
 from ur10fd.online.views import LiveView, scopes_figure, write_trace_csv
+
+log = logging.getLogger("ur10fd.monitor")
 
 #: The decision keys of the class decision (on posteriors) and of the per-joint decisions.
 CLASS_KEYS = ("smoothing", "alpha", "n", "enter", "exit")
@@ -89,6 +100,9 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     streamed = isinstance(diag, StreamDiagnoser)
     _check_decision_keys(cfg, diag, overrides)
     source, onset, hz = build_source(cfg, sc)
+    notes = log_notes(cfg) if cfg.log else []
+    for note in notes:  # what this kind of log can and cannot show, said before the stream
+        log.warning("%s", note)
     if streamed and diagnoser.sequence and cfg.log:
         _check_rate(cfg, diagnoser, hz)
     params = DecisionParams.from_config(cfg.decision)
@@ -111,12 +125,19 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     trace = run_stream(source, diag, logic, realtime=cfg.realtime, on_sample=live, joints=joints)
     truth = source.truth()
     summary = summarise(trace, truth, onset if onset is not None else 0.0, hz)
+    # the onset is the scenario's or a labelled log's, and only where there is a fault: never a made-up 0.0
+    summary["onset_s"] = onset if truth is not None and bool(np.any(truth != 0)) else None
     summary.update({"checkpoint": str(cfg.checkpoint), "diagnoser": diagnoser.kind, "mode": "log" if cfg.log else "scenario",
                     "log": cfg.log, "fast_path": diag.fast, "realtime": bool(cfg.realtime),
                     "decision_params": params.__dict__, "class_names": trace.class_names,
                     "posterior_mean": _posterior_mean(trace)})
     if streamed:
         summary.update(_answers_summary(trace, diag, source, onset, hz, joints, cfg))
+    summary["finding"] = finding(trace, robot, summary["duration_s"], summary["mode"])
+    if cfg.log:  # where to look in the log itself: its own time stamps
+        for e in summary["finding"]["joints"]:
+            e["log_time_s"] = e["from_s"] + float(source.log.t_s[0])
+    summary["notes"] = notes
     gaps = _flag_gaps(summary, source, onset) if cfg.log else []
     write_trace_csv(out_dir / "trace.csv", trace)
     if cfg.scopes:
@@ -202,8 +223,8 @@ def _answers_summary(tr, diag: StreamDiagnoser, source, onset, hz: float, joints
     """summary.json's part of a streamed model: what it is, its per-joint detection delays and
     false alarms, its offset estimates; a model without posteriors gets the declared set's
     exact match, detection and false alarms in place of a classifier's."""
-    on = onset if onset is not None else 0.0
     mask = source.truth_mask() if hasattr(source, "truth_mask") else None
+    on = onset if onset is not None or mask is None else 0.0  # None: an unlabelled log, no onset
     offsets = source.truth_offset_deg() if tr.offset_deg is not None and hasattr(source, "truth_offset_deg") else None
     out = {"task": diag.task.name, "sequence": diag.sequence, "answers": list(diag.answers), "stream": diag.stream,
            "model": diag.diagnoser.config.get("model", {}).get("name") if diag.diagnoser.config else None,
@@ -245,23 +266,123 @@ def _posterior_mean(trace) -> list | None:
     return trace.posteriors[ok].mean(0).tolist() if np.any(ok) else None
 
 
+def joint_states(tr) -> np.ndarray:
+    """(N, dof) per-joint decisions of a trace (1 declared, 0 not, DIAGNOSIS_FAILED): the joint
+    hysteresis' of a model that answers per joint, else the class decision's (joint j declared
+    while the decision is j)."""
+    if tr.joint_decision is not None:
+        return tr.joint_decision
+    dof = tr.q_cmd_rad.shape[1]
+    d = tr.decision
+    return np.stack([np.where(d == DIAGNOSIS_FAILED, DIAGNOSIS_FAILED, d == j + 1) for j in range(dof)], 1).astype(np.int8)
+
+
+def finding(tr, robot, duration_s: float, mode: str) -> dict:
+    """summary.json's ``finding``: what the monitor decided, from its decisions alone (no ground
+    truth): the joints declared faulty at the last sample (a diagnosis failure holds the decision
+    before it), each with ``from_s`` (the time its last declaration began, s from the first
+    sample), ``first_declared_s`` (its first declaration in the run), and with a model that
+    estimates offsets ``offset_deg`` (the mean estimate over that last declaration) and
+    ``offset_final_deg`` (the last); and the alarms raised and cleared before the end."""
+    states = joint_states(tr)
+    t, dof = tr.t_s, states.shape[1]
+    names = list(getattr(robot, "joint_names", None) or [])
+    faulty, cleared = [], []
+    for j in range(dof):
+        held = held_decision(states[:, j])
+        events = alarm_events(states[:, j])
+        on_at_end = bool(held.size) and held[-1] == DECLARED
+        for i in (events[:-1] if on_at_end else events):  # declarations that ended before the last sample
+            cleared.append((float(t[i]), j + 1))
+        if not on_at_end:
+            continue
+        start = int(events[-1]) if events.size else 0
+        entry = {"joint": j + 1, "name": names[j] if j < len(names) else None, "from_s": float(t[start]),
+                 "first_declared_s": float(t[events[0]]) if events.size else float(t[0])}
+        if tr.offset_deg is not None:
+            est = tr.offset_deg[start:, j]
+            ok = np.isfinite(est)
+            entry["offset_deg"] = float(est[ok].mean()) if ok.any() else None
+            entry["offset_final_deg"] = float(est[ok][-1]) if ok.any() else None
+        faulty.append(entry)
+    cleared.sort()
+    return {"decided": "fault" if faulty else "no_fault", "faulty_joints": [e["joint"] for e in faulty],
+            "joints": faulty, "decisions_from": tr.joint_score or "posteriors", "source": mode,
+            "duration_s": float(duration_s), "n_samples": int(t.shape[0]),
+            "alarms_cleared": [{"t_s": a, "joint": j} for a, j in cleared[:100]], "n_alarms_cleared": len(cleared)}
+
+
+def _joint_name(e: dict) -> str:
+    return f"joint {e['joint']} ({e['name']})" if e.get("name") else f"joint {e['joint']}"
+
+
+def finding_line(f: dict) -> str:
+    """The closing line's answer: ``joint 3 (elbow_joint) faulty from 2.035 s, offset +0.51 deg``
+    (several joints joined by ``and``), or ``no fault in 20.0 s of log (2500 samples)``, with the
+    alarms raised and cleared before the end if there were any."""
+    what = "log" if f["source"] == "log" else "the scenario"
+    n = f["n_alarms_cleared"]
+    cleared = ""
+    if n:
+        first = f["alarms_cleared"][0]
+        cleared = (f"{n} {'earlier ' if f['joints'] else ''}alarm(s) raised and cleared, the first on joint "
+                   f"{first['joint']} at {first['t_s']:.3f} s")
+    if not f["joints"]:
+        span = f"{f['duration_s']:.1f} s of {what} ({f['n_samples']} samples"
+        return f"no fault at the end of {span}; {cleared})" if n else f"no fault in {span})"
+    line = " and ".join(f"{_joint_name(e)} faulty from {e['from_s']:.3f} s"
+                        + (f", offset {e['offset_deg']:+.2f} deg" if e.get("offset_deg") is not None else "")
+                        for e in f["joints"])
+    return f"{line} ({cleared})" if n else line
+
+
+def log_notes(cfg) -> list[str]:
+    """What a log whose pose is the controller's own can and cannot show, one line each (empty
+    for an external pose: a tracker's column set, a tracker's topic): the controller's TCP pose
+    (``actual_TCP_pose``, ur_robot_driver's ``tool0_controller``) is its forward kinematics of
+    ``actual_q`` (the encoders), so against the commanded ``target_q`` it shows the following error
+    (servo lag) as well as faults the encoders see, against ``actual_q`` (a bag's JointState
+    positions) nothing but a difference between the controller's kinematics and the robot model;
+    a fault the encoders do not see (a calibration offset) needs an external pose in either case."""
+    from ur10fd.io.rosbag import is_bag
+
+    r = cfg.recording
+    external = "a fault the encoders cannot see (a calibration offset) needs an external pose"
+    nothing = "the log can show no joint fault, only where the controller's kinematics differ from the robot model"
+    if is_bag(cfg.log):
+        b = r.bag
+        if b.child_frame != "tool0_controller":
+            return []
+        return [f"the log's pose ({b.pose_topic} -> tool0_controller) is the controller's forward kinematics of its "
+                f"measured joints, and the joints used ({b.joint_topic} positions) are those measured joints: {nothing}; "
+                f"{external} (recording.bag.pose_topic, recording.bag.child_frame)"]
+    pose, q = r.pose_columns, r.q_columns
+    if pose == "target_TCP_pose":
+        return [f"the log's pose (target_TCP_pose) is the controller's forward kinematics of target_q, the commanded "
+                f"joints: {nothing}; {external} (recording.pose_columns)"]
+    if pose != "actual_TCP_pose":
+        return []
+    if q == "actual_q":
+        return [f"the log's pose (actual_TCP_pose) is the controller's forward kinematics of actual_q, the joints used "
+                f"(recording.q_columns=actual_q): {nothing}; recording.q_columns=target_q shows what the encoders "
+                f"see; {external} (recording.pose_columns)"]
+    what = ("target_q (the commanded joints): it shows the following error (servo lag: actual_q behind target_q) as "
+            "well as faults the encoders see, so a healthy arm moving fast can raise alarms"
+            if q == "target_q" else f"{q}: it shows how actual_q differs from {q}")
+    return [f"the log's pose (actual_TCP_pose) is the controller's forward kinematics of actual_q (its encoders), read "
+            f"against recording.q_columns={what}; {external} (recording.pose_columns)"]
+
+
 def closing_line(s: dict, out_dir: Path) -> str:
-    """The monitor's one closing line: accuracy, delay, false alarms, latency."""
+    """The monitor's one closing line: what it decided (``finding``), then accuracy, delay, false
+    alarms (with a ground truth), the log's gaps and notes, latency."""
     lat = s["latency"]["end_to_end"]
-    parts = []
+    parts = [finding_line(s["finding"])] if s.get("finding") else []
     if s.get("accuracy_predicted") is not None:
         parts.append(f"accuracy predicted {100 * s['accuracy_predicted']:.2f} %, decision {100 * s['accuracy_decision']:.2f} %")
     if s.get("exact_match_decision") is not None:
         parts.append(f"exact match of the faulty joints predicted {100 * s['exact_match_predicted']:.2f} %, "
                      f"decision {100 * s['exact_match_decision']:.2f} %")
-    if "per_joint" in s and s.get("truth_joints") is None:  # a streamed model on an unlabelled log: what it says
-        last = [e["joint"] for e in s["per_joint"] if e.get("declared_last")]
-        parts.append(f"joints declared faulty at the end: {', '.join(map(str, last))}" if last
-                     else "no joint declared faulty at the end")
-        for e in s["per_joint"]:
-            off = e.get("offset")
-            if e["joint"] in last and off and off.get("final_deg") is not None:
-                parts.append(f"joint {e['joint']} offset {off['final_deg']:+.3f} deg")
     if "per_joint" in s and s.get("truth_joints") is not None:  # a streamed model: each faulty joint's delay
         for e in s["per_joint"]:
             det = e.get("detection_decision")
@@ -283,6 +404,8 @@ def closing_line(s: dict, out_dir: Path) -> str:
                      if det["detected"] else "fault not detected")
     if s.get("gaps"):
         parts.append(f"{len(s['gaps'])} gap(s) in the log's time stamps")
+    if s.get("notes"):
+        parts.append("what this kind of log can show: the warning at the start (summary.json notes)")
     fa = s.get("false_alarms")
     if fa is not None:
         parts.append(f"{fa['decision_events']} false alarm(s)")

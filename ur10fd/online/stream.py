@@ -366,12 +366,17 @@ def _joint_entry(t: np.ndarray, states: np.ndarray, predicted: np.ndarray, j: in
     return entry
 
 
-def _offset_entry(est: np.ndarray, truth: Optional[np.ndarray], after: np.ndarray) -> dict:
-    """One joint's offset estimate: the last finite one, the mean after the onset, and (with the
+def _offset_entry(est: np.ndarray, truth: Optional[np.ndarray], after: Optional[np.ndarray]) -> dict:
+    """One joint's offset estimate: the last finite one, the mean after the onset (``after`` None:
+    no onset is known, an unlabelled log: the mean over the run, ``mean_deg``), and (with the
     true offsets) the errors."""
     ok = np.isfinite(est)
-    out: dict = {"final_deg": float(est[ok][-1]) if ok.any() else None,
-                 "mean_after_onset_deg": float(est[ok & after].mean()) if (ok & after).any() else None}
+    out: dict = {"final_deg": float(est[ok][-1]) if ok.any() else None}
+    if after is None:
+        out["mean_deg"] = float(est[ok].mean()) if ok.any() else None
+        after = np.ones_like(ok)
+    else:
+        out["mean_after_onset_deg"] = float(est[ok & after].mean()) if (ok & after).any() else None
     if truth is not None:
         err = np.abs(est - truth)
         out.update({"truth_final_deg": float(truth[-1]),
@@ -381,7 +386,7 @@ def _offset_entry(est: np.ndarray, truth: Optional[np.ndarray], after: np.ndarra
     return out
 
 
-def summarise_joints(tr: Trace, truth_mask: Optional[np.ndarray], onset_s: float, sample_hz: float,
+def summarise_joints(tr: Trace, truth_mask: Optional[np.ndarray], onset_s: Optional[float], sample_hz: float,
                      truth_offset_deg: Optional[np.ndarray] = None) -> dict:
     """``summary.json``'s per-joint part for a :class:`StreamDiagnoser`'s trace: ``per_joint`` (one
     entry a joint: whether it is faulty, its detection delay after the onset (``delay_s`` of its
@@ -390,7 +395,8 @@ def summarise_joints(tr: Trace, truth_mask: Optional[np.ndarray], onset_s: float
     estimate), the per-joint ``alarms``, and for a model without posteriors the exact match of the
     declared set (``exact_match_*``) and the set's ``detection_*`` / ``false_alarms`` in place of
     the classifier's. The per-joint decisions are the joint hysteresis' or, for a ``fault_class``
-    sequence model, its class decision (joint j declared while the decision is j)."""
+    sequence model, its class decision (joint j declared while the decision is j). ``onset_s``
+    None: no onset is known (an unlabelled log; ``truth_mask`` is None then)."""
     t = tr.t_s
     n = t.shape[0]
     dof = tr.q_cmd_rad.shape[1]
@@ -404,7 +410,9 @@ def summarise_joints(tr: Trace, truth_mask: Optional[np.ndarray], onset_s: float
                               for j in range(dof)], 1).astype(np.int8)
         source = "posteriors"
     faulty = truth_mask.any(0) if truth_mask is not None else None
-    after = t >= onset_s
+    if onset_s is None and truth_mask is not None:
+        raise ValueError("summarise_joints: a ground truth (truth_mask) needs its onset_s")
+    after = t >= onset_s if onset_s is not None else None
     out: dict = {"joint_decisions_from": source, "per_joint": []}
     for j in range(dof):
         e = _joint_entry(t, states[:, j], predicted[:, j], j, None if faulty is None else bool(faulty[j]),
