@@ -98,7 +98,9 @@ def test_outputs_written(tiny_run):
     for rel in ["metrics.json", "checkpoints/best.pt", "checkpoints/last.pt", "figures/confusion_matrix.png",
                 "figures/roc.png", "figures/curves.png"]:
         assert (out / rel).is_file(), rel
-    assert list((out / "tensorboard").glob("events.out.tfevents.*"))
+    runs = list((out / "tensorboard").iterdir())  # one run, named by what ran
+    assert len(runs) == 1 and runs[0].name.startswith("train-"), runs
+    assert list(runs[0].glob("events.out.tfevents.*"))
     assert not list((out / "checkpoints").glob(".*tmp"))  # no stray temp files
 
 
@@ -122,7 +124,8 @@ def test_tensorboard_content(tiny_run):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     _, out = tiny_run
-    ea = EventAccumulator(str(out / "tensorboard"), size_guidance={"scalars": 0, "images": 0, "tensors": 0})
+    (run,) = (out / "tensorboard").iterdir()
+    ea = EventAccumulator(str(run), size_guidance={"scalars": 0, "images": 0, "tensors": 0})
     ea.Reload()
     tags = ea.Tags()
     for t in ("loss/train", "loss/val", "accuracy/val", "lr", "hparam/test_accuracy"):
@@ -133,7 +136,7 @@ def test_tensorboard_content(tiny_run):
     pr = [t for t in tags["tensors"] if t.startswith("pr/")]
     assert len(pr) == 7
     # the hparams entry is in this run's own directory, not a sub-run
-    assert not [p for p in (out / "tensorboard").iterdir() if p.is_dir()]
+    assert not [p for p in run.iterdir() if p.is_dir()]
 
 
 def test_checkpoint_round_trip(tiny_run):

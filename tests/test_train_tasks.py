@@ -100,7 +100,9 @@ def test_multilabel_cli_exits_0_and_writes_its_scalars(tmp_path):
     assert "ur10fd.train: test exact match" in r.stdout and "Hamming loss" in r.stdout
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    ea = EventAccumulator(str(tmp_path / "run" / "tensorboard"))
+    (run,) = (tmp_path / "run" / "tensorboard").iterdir()
+    assert run.name.startswith("train-task=fault_multilabel"), run
+    ea = EventAccumulator(str(run))
     ea.Reload()
     tags = ea.Tags()["scalars"]
     assert {"loss/train", "loss/val", "exact_match/val", "hparam/test_exact_match"} <= set(tags)

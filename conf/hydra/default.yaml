@@ -6,7 +6,9 @@ run:
   dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}-${ur10fd_uid:}
 sweep:
   dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}-${ur10fd_uid:}
-  subdir: ${ur10fd_subdir:${hydra.job.override_dirname},${hydra.job.num}}  # job<num>-<hash> where the name would be too long
+  # job<num>-<hash> where the name would be too long; <name>.same-as-job<N> (refused) for a job whose
+  # overrides differ from job N's only in exclude_keys below
+  subdir: ${ur10fd_subdir:${hydra.job.override_dirname},${hydra.job.num},${hydra.sweep.dir}}
 job:
   chdir: false
   config:

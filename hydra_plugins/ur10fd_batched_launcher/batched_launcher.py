@@ -22,7 +22,7 @@ from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn, configure_log, filter_overrides, setup_globals
 from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +81,10 @@ class BatchedLauncher(Launcher):
             with open_dict(cfg):
                 cfg.hydra.job.id = idx
                 cfg.hydra.job.num = idx
+                # each job's folder name, in job order in this process (as the basic launcher
+                # resolves them): a job whose name an earlier one took gets a folder of its own
+                # (ur10fd.jobs.entry.sweep_subdir), whichever worker runs it
+                cfg.hydra.sweep.subdir = str(OmegaConf.select(cfg, "hydra.sweep.subdir"))
             configs.append(cfg)
         from ur10fd.jobs.batched_training import plan
 

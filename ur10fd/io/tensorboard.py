@@ -10,13 +10,18 @@ import torch
 
 
 class TensorBoardRun:
-    def __init__(self, log_dir: Path, enabled: bool = True):
+    """One TensorBoard run in ``log_dir / name`` (``name``: what ran, e.g.
+    ``train-experiment=quick,freq=50``; TensorBoard names a run by its folder), or in ``log_dir``
+    itself without a name."""
+
+    def __init__(self, log_dir: Path, enabled: bool = True, name: str = ""):
         self.enabled = enabled
         self.writer = None
+        self.run_dir = Path(log_dir) / name if name else Path(log_dir)
         if enabled:
             from torch.utils.tensorboard import SummaryWriter
 
-            self.writer = SummaryWriter(log_dir=str(log_dir))
+            self.writer = SummaryWriter(log_dir=str(self.run_dir))
 
     def epoch(self, record: Mapping[str, float]) -> None:
         if not self.writer:

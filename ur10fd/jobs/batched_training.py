@@ -365,10 +365,13 @@ PROG = "ur10fd.train"
 def prepare_member(task_cfg: DictConfig):
     """A Hydra task function (run by Hydra's ``run_job`` in the job's folder, ``.hydra/`` written):
     claim the folder and prepare the job; a job that cannot start records ``error.json`` and
-    returns None (the sweep goes on)."""
+    returns None (the sweep goes on), as does a job refused its folder (recorded by the claim)."""
     from ur10fd.jobs import entry, training
 
-    out_dir, overrides, _ = entry.claim(PROG)
+    claimed = entry.claim(PROG)
+    if claimed is None:
+        return None
+    out_dir, overrides, _ = claimed
     try:
         return training.prepare(task_cfg, out_dir, overrides)
     except Exception as exc:  # noqa: BLE001 - the job boundary, as run_job's

@@ -44,7 +44,9 @@ import hashlib
 import json
 import logging
 import os
+import re
 import secrets
+import shlex
 import signal
 import sys
 import threading
@@ -73,8 +75,10 @@ RESULT_FILES = ("metrics.json", "summary.json", "export.json", "error.json")
 #: everything a job writes into its folder besides Hydra's ``.hydra/`` and log: the folder holds a run
 RESULTS = RESULT_FILES + ("checkpoints", "tensorboard", "figures", "trace.csv", "scopes.png", TORCHSCRIPT_NAME,
                           ONNX_NAME)
+#: below a sweep's folder: the records of its jobs refused a folder that was not their own (:func:`claim`)
+REFUSED = "refused"
 #: what a sweep leaves in its own folder (beside its job folders)
-SWEEP_RESULTS = ("multirun.yaml", "summary.csv", "summary.md")
+SWEEP_RESULTS = ("multirun.yaml", "summary.csv", "summary.md", REFUSED)
 LOCK, SWEEP_LOCK = ".ur10fd.lock", ".ur10fd-sweep.lock"
 
 # The random part of the default folder names: cached per config like ${now:}, so a run (or a
@@ -85,18 +89,162 @@ OmegaConf.register_new_resolver("ur10fd_uid", lambda: secrets.token_hex(3), use_
 NAME_MAX = 255
 
 
-def sweep_subdir(name, num) -> str:
-    """A sweep job's folder below the sweep's (``${ur10fd_subdir:...}`` in ``conf/hydra``): Hydra's
-    ``override_dirname`` (``key=value,...``), or, where a component of it would be longer than a
-    file name may be (many or long overrides), ``job<num>-<10 hex of its SHA-1>``; the job's
-    overrides are in its ``.hydra/overrides.yaml`` either way."""
-    name = "" if name is None else str(name)
+def _short(name: str, num) -> str:
     if all(len(part.encode()) <= NAME_MAX for part in name.split("/")):
         return name
     return f"job{num}-{hashlib.sha1(name.encode()).hexdigest()[:10]}"
 
 
+#: the marker of a job folder whose name another job of the same sweep took first (see :func:`sweep_subdir`)
+SAME_AS = ".same-as-job"
+_SUBDIRS: dict[tuple[str, str], int] = {}  # (sweep folder, folder name) -> the job that took it, in this process
+
+
+def sweep_subdir(name, num, sweep_dir=None) -> str:
+    """A sweep job's folder below the sweep's (``${ur10fd_subdir:...}`` in ``conf/hydra``): Hydra's
+    ``override_dirname`` (``key=value,...``), or, where a component of it would be longer than a
+    file name may be (many or long overrides), ``job<num>-<10 hex of its SHA-1>``; the job's
+    overrides are in its ``.hydra/overrides.yaml`` either way.
+
+    With ``sweep_dir``: a job whose name an earlier job of the same sweep took (their overrides
+    differ only in keys left out of ``override_dirname``, such as ``trainer.threads``) gets
+    ``<name>.same-as-job<first>`` instead, a folder of its own in which :func:`claim` refuses it
+    (``error.json``), so it never writes into (nor Hydra over) the first job's folder. The names
+    are remembered in the resolving process: the basic and the batched launcher resolve every
+    job's in one process; a launcher that resolves them in separate processes (joblib) leaves the
+    second job to the claim of the shared folder, refused too."""
+    name = "" if name is None else str(name)
+    short = _short(name, num)
+    if sweep_dir is None:
+        return short
+    key = (os.path.abspath(str(sweep_dir)), name)
+    first = _SUBDIRS.setdefault(key, int(num))
+    if first == int(num):
+        return short
+    base = name.rsplit("/", 1)
+    leaf = f"{base[-1] or f'job{num}'}{SAME_AS}{first}"
+    if len(leaf.encode()) > NAME_MAX:
+        leaf = f"job{num}-{hashlib.sha1(name.encode()).hexdigest()[:10]}{SAME_AS}{first}"
+    return "/".join([_short(base[0], num), leaf]) if len(base) == 2 else leaf
+
+
 OmegaConf.register_new_resolver("ur10fd_subdir", sweep_subdir, replace=True)
+
+
+def _same_as(out_dir: Path) -> Optional[int]:
+    """The job whose folder name this job's folder repeats (:func:`sweep_subdir`), or None."""
+    m = re.search(re.escape(SAME_AS) + r"(\d+)$", Path(out_dir).name)
+    return int(m.group(1)) if m else None
+
+
+# ---- what the project prints can be pasted -------------------------------------------------
+def _reads_back(text: str) -> bool:
+    """Whether Hydra's override parser reads ``k=<text>`` back as the string ``text``."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        ov = OverridesParser.create().parse_override(f"k={text}")
+    except HydraException:
+        return False
+    return not ov.is_sweep_override() and isinstance(ov.value(), str) and ov.value() == text
+
+
+def hydra_value(text) -> str:
+    """``text`` (a path) written as an override value that Hydra reads back as this string: as it
+    is where it reads so, else in double quotes (the quote and the backslashes before one escaped,
+    and ``${`` escaped from interpolation), e.g. ``"/runs/seed=1,freq=50/checkpoints/last.pt"``:
+    Hydra reads ``=``, ``,``, ``~``, ``#``, spaces or non-ASCII letters in an unquoted value
+    otherwise, or not at all."""
+    text = str(text)
+    if "${" not in text and _reads_back(text):
+        return text
+    body = re.sub(r'(\\*)("|\Z)', lambda m: m.group(1) * 2 + ('\\"' if m.group(2) else ""), text)
+    # OmegaConf reads "\\${" as one backslash and an interpolation: double the backslashes before "${" too
+    body = re.sub(r"(\\*)\$\{", lambda m: m.group(1) * 2 + "\\${", body)
+    return '"' + body + '"'
+
+
+def override_arg(key: str, value) -> str:
+    """``key=value`` as one shell word that pastes into bash (or zsh) and that Hydra reads back
+    with ``value`` whole: ``resume=/a/b/last.pt`` as it is, ``'resume="/a/seed=1,freq=50/last.pt"'``
+    where the value needs Hydra's quotes (:func:`hydra_value`). Every override hint the project
+    prints is written by this."""
+    return shlex.quote(f"{key}={hydra_value(value)}")
+
+
+def _unquoted_hint(text: str, reason: str) -> Optional[str]:
+    """The one line for an override Hydra cannot read (``reason``) whose value looks like a path
+    or a plain string given unquoted (no Hydra syntax: brackets, braces, quotes), or None."""
+    key, sep, value = text.partition("=")
+    if not sep or not value or not re.fullmatch(r"[+~]{0,2}[\w./@-]+", key) or any(c in value for c in "[]{}()'\""):
+        return None
+    chars = sorted({c for c in value if not (c.isascii() and (c.isalnum() or c in "/-_.+:$%*@?|\\"))})
+    what = " and ".join(repr(c) for c in chars) if chars else "this value"
+    return (f"{text}: Hydra cannot read {what} in an unquoted value ({reason}): quote it, "
+            f"{override_arg(key.lstrip('+~'), value)}")
+
+
+def _expose_batched_launcher() -> None:
+    """Make ``hydra/launcher=batched`` found from any folder, in an editable install too.
+
+    Hydra 1.3 finds launchers by walking the folders of the ``hydra_plugins`` namespace package
+    (``pkgutil.walk_packages(hydra_plugins.__path__)``). A setuptools editable install (PEP 660)
+    maps ``hydra_plugins.ur10fd_batched_launcher`` by an import hook: the module imports, but
+    the walk never lists it (its folder is not in ``hydra_plugins.__path__``; Hydra issue
+    #3252), so outside the repository root (where the current folder on ``sys.path`` adds it)
+    the plugin is not scanned and ``hydra/launcher/batched`` is not found. Here the folder the
+    hook maps it to joins ``hydra_plugins.__path__`` when the walk would miss it; a regular
+    install (the plugin in site-packages' ``hydra_plugins/``) and the repository root are
+    untouched. Called when this module is imported, before any Hydra entry point starts."""
+    import importlib.util
+
+    try:
+        import hydra_plugins
+
+        spec = importlib.util.find_spec("hydra_plugins.ur10fd_batched_launcher")
+    except (ImportError, ValueError):
+        return
+    if spec is None or not spec.origin:
+        return
+    portion = os.path.dirname(os.path.dirname(os.path.abspath(spec.origin)))
+    if isinstance(hydra_plugins.__path__, _PluginPath) or portion in {os.path.abspath(p)
+                                                                       for p in hydra_plugins.__path__}:
+        return
+    hydra_plugins.__path__ = _PluginPath(hydra_plugins.__path__, portion)
+
+
+class _PluginPath:
+    """``hydra_plugins.__path__`` as Python computes it (a namespace package's path follows
+    ``sys.path``), plus the folder of ur10fd's plugin where it is missing."""
+
+    def __init__(self, base, extra: str):
+        self._base, self._extra = base, extra
+
+    def _items(self) -> list:
+        items = list(self._base)
+        return items if self._extra in {os.path.abspath(p) for p in items} else [*items, self._extra]
+
+    def __iter__(self):
+        return iter(self._items())
+
+    def __len__(self) -> int:
+        return len(self._items())
+
+    def __getitem__(self, index):
+        return self._items()[index]
+
+    def __contains__(self, item) -> bool:
+        return item in self._items()
+
+    def append(self, item) -> None:
+        self._base.append(item)
+
+    def __repr__(self) -> str:
+        return f"_PluginPath({self._items()!r})"
+
+
+_expose_batched_launcher()
 
 
 # ---- run folders -----------------------------------------------------------------------------
@@ -113,26 +261,49 @@ def _abs(path) -> Path:
 
 
 def _hold(folder: Path, name: str) -> bool:
-    """Take the folder's lock (non-blocking); False if another process holds it."""
+    """Take the folder's lock (non-blocking); False if another process holds it. The lock file is
+    removed when its holder lets go (:func:`_release`): a process that opened it just before
+    finds, once it has the lock, that the name is no longer its file, and tries the new one."""
     path = str(folder / name)
     if path in _HELD:
         return True
     folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    if fcntl is not None:
+    for _ in range(16):
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        if fcntl is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                return False
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            return False
-    _HELD[path] = fd
-    return True
+            current = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            current = False
+        if current:
+            _HELD[path] = fd
+            return True
+        os.close(fd)  # its holder removed it between our open and our lock
+    return False
 
 
 def _release(folder: Path, name: str = LOCK) -> None:
-    fd = _HELD.pop(str(_abs(folder) / name), None)
-    if fd is not None:
-        os.close(fd)
+    """Let go of a lock this process holds and remove its file (a finished folder keeps no lock)."""
+    path = str(_abs(folder) / name)
+    fd = _HELD.pop(path, None)
+    if fd is None:
+        return
+    try:
+        if os.path.samestat(os.fstat(fd), os.stat(path)):
+            os.unlink(path)  # still holding it: nobody can take the name's file meanwhile
+    except OSError:
+        pass
+    os.close(fd)
+
+
+def release_sweep(sweep_dir) -> None:
+    """Let go of a sweep folder :class:`RunFolders` took (at the end of the sweep)."""
+    _release(sweep_dir, SWEEP_LOCK)
 
 
 def _held(folder: Path, name: str = LOCK) -> bool:
@@ -223,10 +394,20 @@ def claim_folder(folder, prog: str, kind: str, overwrite: bool, *, sweep: bool =
     ``keep``, the new run's ``.hydra`` and log) and the new place is returned (None: the folder
     was free). A non-training job never takes a training run's folder."""
     folder = _abs(folder)
-    what = "sweep folder" if sweep else "folder"
-    if not _hold(folder, SWEEP_LOCK if sweep else LOCK):
+    lock = SWEEP_LOCK if sweep else LOCK
+    if not _hold(folder, lock):
         raise FolderRefused(f"{folder} is in use by another running job: give this one another "
                             f"{'hydra.sweep.dir' if sweep else 'hydra.run.dir'} (or leave it unset)")
+    try:
+        return _claim_held(folder, prog, kind, overwrite, sweep, keep, resume)
+    except BaseException:
+        _release(folder, lock)  # refused: the earlier run's folder is left as it was, no lock in it
+        raise
+
+
+def _claim_held(folder: Path, prog: str, kind: str, overwrite: bool, sweep: bool, keep: Sequence[str],
+                resume: Sequence[str]) -> Optional[Path]:
+    what = "sweep folder" if sweep else "folder"
     _remove_temps(folder)
     # with ``keep`` (from run_job) the .hydra in the folder is the new run's, not an earlier one's
     found, trained = _earlier_run(folder, sweep, hydra_written=bool(keep))
@@ -243,8 +424,8 @@ def claim_folder(folder, prog: str, kind: str, overwrite: bool, *, sweep: bool =
     names = sorted(set(found) | {n for n in (".hydra", *_logs(folder)) if (folder / n).exists()} - set(keep))
     for r in resume:
         if _inside(r, folder, names) is not None and (sweep or keep):
-            raise FolderRefused(f"resume={r} lies in the earlier run of {folder} that overwrite=true would move "
-                                f"aside: resume into another {what}")
+            raise FolderRefused(f"{override_arg('resume', r)} lies in the earlier run of {folder} that overwrite=true "
+                                f"would move aside: resume into another {what}")
     return _move_aside(folder, names)
 
 
@@ -272,6 +453,7 @@ class RunFolders(Callback):
 
     def on_run_start(self, config: DictConfig, config_name: Optional[str] = None, **kwargs) -> None:
         global _ACTIVE
+        _nothing_to_do(config, config_name)
         if _ACTIVE is None:  # from here a signal waits for run_job (moving a run aside is not cut short)
             _ACTIVE = JobSignals().install()
             _ACTIVE.prelude()
@@ -279,6 +461,10 @@ class RunFolders(Callback):
 
     def on_multirun_start(self, config: DictConfig, config_name: Optional[str] = None, **kwargs) -> None:
         self._claim(config, config_name, sweep=True)
+        # a new sweep in this folder (a rerun in the same process): its jobs' names start afresh (sweep_subdir)
+        root = os.path.abspath(str(config.hydra.sweep.dir))
+        for key in [k for k in _SUBDIRS if k[0] == root]:
+            del _SUBDIRS[key]
 
     @staticmethod
     def _claim(config: DictConfig, config_name: Optional[str], sweep: bool) -> None:
@@ -307,6 +493,23 @@ class RunFolders(Callback):
         if rel is not None:  # the checkpoint moved with its run: continue from its new place
             with read_write(config), open_dict(config):
                 config.resume = str(dest / rel)
+
+
+def _nothing_to_do(config: DictConfig, config_name: Optional[str]) -> None:
+    """``python -m ur10fd.train resume=<a finished run's last.pt>`` with no epoch left to train:
+    one line and exit status 0, before any folder is made
+    (:func:`ur10fd.jobs.training.nothing_to_do`)."""
+    if (config_name or OmegaConf.select(config, "hydra.job.name", default="")) != "train":
+        return
+    resume = OmegaConf.select(config, "resume", default=None)
+    if not resume:
+        return
+    from ur10fd.jobs.training import nothing_to_do
+
+    line = nothing_to_do(str(resume), list(config.hydra.overrides.task))
+    if line is not None:
+        print(f"ur10fd.train: {line}")
+        sys.exit(0)
 
 
 # ---- signals ---------------------------------------------------------------------------------
@@ -407,7 +610,10 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
     ``error.json`` with ``status: interrupted``, one line, exit status 128 + the signal's number.
     """
     global _ACTIVE
-    out_dir, overrides, multirun = claim(prog)
+    claimed = claim(prog)
+    if claimed is None:  # a sweep's job refused its folder: recorded, the sweep goes on
+        return None
+    out_dir, overrides, multirun = claimed
     stop = _ACTIVE = _ACTIVE or JobSignals().install()
     try:
         return _run(prog, work, closing, out_dir, overrides, multirun, stop)
@@ -417,9 +623,11 @@ def run_job(prog: str, work: Callable[[Path, list], dict], closing: Callable[[di
         _release(out_dir)
 
 
-def claim(prog: str) -> tuple[Path, list, bool]:
+def claim(prog: str) -> Optional[tuple[Path, list, bool]]:
     """Claim the current Hydra job's folder (see :func:`run_job`): its output folder, task
-    overrides and whether it is a sweep's job; a refused folder exits with status 2."""
+    overrides and whether it is a sweep's job. A refused folder is one line on stderr; in a single
+    run it exits with status 2, in a sweep the job is recorded as refused (:func:`_refused`) and
+    None is returned: the sweep's other jobs run, and the summary lists it."""
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)
@@ -429,10 +637,32 @@ def claim(prog: str) -> tuple[Path, list, bool]:
         _claim_job_folder(out_dir, prog, kind, overrides, multirun, hc)
     except (FolderRefused, OSError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
-        if multirun:
-            log.error("job refused: %s", exc)
-        sys.exit(2)
+        if not multirun:
+            sys.exit(2)
+        _release(out_dir)  # a lock this job took before the refusal: the folder (another job's) keeps none
+        _refused(exc, out_dir, overrides, hc)
+        return None
     return out_dir, overrides, multirun
+
+
+def _refused(exc: BaseException, out_dir: Path, overrides: list, hc) -> None:
+    """Record a sweep's refused job: ``error.json`` (``status: refused``) in its folder if the
+    folder is its own (:func:`sweep_subdir`'s ``.same-as-job<N>``), else
+    ``<sweep>/refused/job<num>.json`` (the folder holds another job's run, which stays as it
+    was). :func:`ur10fd.jobs.sweep.collect` lists both."""
+    line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    log.error("job refused: %s", line)
+    record = {"status": "refused", "error": line, "overrides": overrides, "job": int(hc.job.num),
+              "folder": str(_abs(out_dir))}
+    try:
+        if _same_as(out_dir) is not None and not _run_results(_abs(out_dir)):
+            write_json(_abs(out_dir) / "error.json", record)
+        else:
+            where = _abs(hc.sweep.dir) / REFUSED
+            where.mkdir(parents=True, exist_ok=True)
+            write_json(where / f"job{int(hc.job.num)}.json", record)
+    except OSError as err:  # the record cannot be written: the line above and the log still say it
+        log.error("cannot record the refused job: %s", err)
 
 
 def release(out_dir: Path) -> None:
@@ -462,6 +692,14 @@ def _claim_job_folder(out_dir: Path, prog: str, kind: str, overrides: list, mult
         return
     keep = [n for n in (hc.output_subdir, f"{hc.job.name}.log") if n]
     if multirun:
+        first = _same_as(out_dir)
+        if first is not None:
+            keys = hc.job.config.override_dirname.exclude_keys
+            left_out = sorted({o.split("=", 1)[0].lstrip("+~") for o in overrides} & set(keys))
+            raise FolderRefused(
+                f"job {hc.job.num} ({' '.join(overrides)}) is not run: its folder would be job {first}'s (their "
+                f"overrides differ only in {', '.join(left_out) or 'keys'}, which the job folders' names leave out); "
+                "to run both, add 'hydra.sweep.subdir=job${hydra.job.num}'")
         if not _hold(_abs(out_dir), LOCK):
             raise FolderRefused(f"{_abs(out_dir)} is in use by another running job")
         found = _run_results(_abs(out_dir))
@@ -508,8 +746,7 @@ def failed(prog: str, exc: BaseException, out_dir: Path, overrides: list, multir
     tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
     write_json(out_dir / "error.json", {"status": "failed", "error": one_line, "overrides": overrides, "traceback": tb})
     print(f"{prog}: error: {one_line}", file=sys.stderr)
-    if multirun:
-        log.error("job failed: %s", one_line)
+    log.error("job failed: %s", one_line)  # the job's log ends with why it stopped
     return one_line
 
 
@@ -521,7 +758,7 @@ def interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> 
     else:
         where = f"at epoch {exc.epoch}"
     if exc.resume is not None:
-        then = f"resume with resume={exc.resume}"
+        then = f"resume with {override_arg('resume', exc.resume)}"
         if exc.resume_epoch is not None and exc.resume_epoch != exc.epoch:
             then += f" (epoch {exc.resume_epoch})"
     else:
@@ -531,7 +768,7 @@ def interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> 
         "status": "interrupted", "signal": name, "error": f"interrupted by {name}", "epoch": exc.epoch,
         "resume": None if exc.resume is None else str(exc.resume), "resume_epoch": exc.resume_epoch,
         "overrides": overrides})
-    log.warning("interrupted by %s %s", name, where)
+    log.warning("interrupted by %s%s; %s", name, " " + where if where else "", then)
     print(f"{prog}: interrupted by {name}{' ' + where if where else ''}; {then}", file=sys.stderr)
 
 
@@ -579,14 +816,23 @@ def check_overrides(args: list[str], config_name: str, check: Optional[Callable[
     root = conf_dir()
     groups = {p.name: sorted(f.stem for f in p.glob("*.yaml")) for p in root.iterdir() if p.is_dir()}
     texts = [a for a in args if not a.startswith("-") and ("=" in a or a.startswith("~"))]
-    try:
-        parsed = OverridesParser.create().parse_overrides(texts)
-    except HydraException as exc:
-        raise ValueError(str(exc).splitlines()[0]) from None
+    parser = OverridesParser.create()
+    parsed = []
+    for text in texts:
+        try:
+            parsed.append(parser.parse_override(text))
+        except HydraException as exc:
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+            reason = next((ln for ln in lines[1:] if not ln.startswith("See ")), lines[0] if lines else "")
+            raise ValueError(_unquoted_hint(text, reason) or f"{text}: {reason}") from None
     launchers = sorted({f.stem for f in (root / "hydra" / "launcher").glob("*.yaml")}
                        | {"basic", "batched", "joblib", "submitit_local", "submitit_slurm"})
     multirun = any(a in ("-m", "--multirun") for a in args)
     for ov in parsed:
+        raw = ov.input_line.partition("=")[2]
+        if ov.is_sweep_override() and "," in raw and os.path.exists(raw):  # a path with ',' read as a sweep
+            raise ValueError(f"{ov.input_line}: Hydra reads ',' in an unquoted value as a sweep of values; this is one "
+                             f"path: quote it, {override_arg(ov.key_or_group, raw)}")
         if ov.is_delete():
             raise ValueError(f"{ov.input_line} is not allowed: the config has a fixed set of keys (set {ov.key_or_group}=... "
                              "to change a value)")

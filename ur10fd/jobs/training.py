@@ -59,6 +59,7 @@ from ur10fd.config.build import (
 )
 from ur10fd.config.components import build
 from ur10fd.config.schema import TrainConfig, to_plain, validate
+from ur10fd.config.traps import warn_chance_traps  # issue 21 item 7: chance-level traps (owned by config/traps.py)
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.io.tensorboard import TensorBoardRun
@@ -119,6 +120,75 @@ def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfi
     merged.resume = cfg.resume
     merged.overwrite = bool(cfg.get("overwrite", False))
     return merged, ckpt
+
+
+def nothing_to_do(resume: str, overrides: Sequence[str]) -> Optional[str]:
+    """The one line for ``resume=`` of a finished run that has no epoch left to train (its
+    ``trainer.max_epochs`` spent or stopped early, with the ``trainer.*`` values of
+    ``overrides``), None otherwise: a checkpoint that is not a finished run's ``last.pt`` (its
+    folder without the ``metrics.json`` of that epoch: the resume completes it), a larger budget,
+    or anything the job itself must refuse (it then does, in one line)."""
+    import json
+
+    from ur10fd.jobs.entry import _override_values, override_arg
+
+    try:
+        ckpt = checkpoint.load(resume)
+        state, trainer_cfg = ckpt["trainer"], dict(ckpt["config"]["trainer"])
+        epoch = int(state["epoch"])
+        metrics_path = Path(resume).parent.parent / "metrics.json"
+        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+        if ckpt.get("weights") == "best" or metrics.get("status") != "completed" or metrics.get("epochs_run") != epoch:
+            return None
+        given = {}
+        for key in ("max_epochs", "patience"):
+            values = _override_values(list(overrides), f"trainer.{key}")
+            given[key] = int(values[-1]) if values else int(trainer_cfg[key])
+        stopped = int(state["bad_epochs"]) >= given["patience"]
+    except Exception:  # noqa: BLE001 - not for this check to judge: the job loads it and says what is wrong
+        return None
+    if epoch < given["max_epochs"] and not stopped:
+        return None
+    if epoch >= given["max_epochs"]:
+        why = f"max epochs reached: {epoch} of trainer.max_epochs={given['max_epochs']}"
+        more = f"raise trainer.max_epochs (e.g. {override_arg('resume', resume)} trainer.max_epochs={2 * epoch})"
+    else:
+        why = (f"stopped early at epoch {epoch}: no validation improvement for trainer.patience={given['patience']} "
+               "epochs")
+        more = "raise trainer.patience"
+    return (f"nothing to do: {resume} is a finished run ({why}, best epoch {state['best_epoch']}); its results are "
+            f"in {metrics_path}; to train on, {more}")
+
+
+def stop_reason(trainer: Trainer) -> str:
+    """Why a finished fit stopped, and which weights it kept (``train.log``'s and ``metrics.json``'s)."""
+    if trainer.select == "last":
+        kept = f"the weights of the last epoch ({trainer.best_epoch}) kept (trainer.select=last)"
+    else:
+        kept = f"best epoch {trainer.best_epoch} restored"
+    if trainer.stopped_early:
+        return (f"early stop at epoch {trainer.epoch} (no validation improvement for {trainer.patience} epochs), "
+                f"{kept}")
+    return f"max epochs reached ({trainer.epoch} of {trainer.max_epochs}), {kept}"
+
+
+def tensorboard_name(cfg: DictConfig, overrides: Sequence[str]) -> str:
+    """The TensorBoard run name of a training job: ``train-`` and its key overrides (those that
+    change what is trained: not ``resume``, ``overwrite``, ``trainer.progress`` / ``threads`` /
+    ``figures`` / ``tensorboard``), e.g. ``train-experiment=quick,freq=50,seed=1``;
+    ``train-resume-...`` for a resumed run, ``train-defaults`` without any; at most 120
+    characters (longer: cut, with 8 hex of its SHA-1)."""
+    import hashlib
+
+    skip = ("resume", "overwrite", "trainer.progress", "trainer.threads", "trainer.figures", "trainer.tensorboard")
+    keep = [o.lstrip("+") for o in overrides if not o.lstrip("+~").startswith("hydra")
+            and o.lstrip("+~").split("=", 1)[0] not in skip]
+    head = "train-resume" if cfg.get("resume") else "train"
+    body = ",".join(keep) or (str(cfg.get("tag") or "") or "defaults")
+    name = f"{head}-{body}".replace("/", "_").replace("\\", "_")
+    if len(name) > 120:
+        name = f"{name[:111]}-{hashlib.sha1(name.encode()).hexdigest()[:8]}"
+    return name
 
 
 def _hparams(cfg: DictConfig) -> dict:
@@ -217,6 +287,7 @@ def prepare(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = (), stop=
 
     sc = build_scenario(cfg)
     plan = data_plan(cfg, sc)
+    warn_chance_traps(cfg, sc, log)  # issue 21 item 7: one warning line before training
     names = sc.features.feature_names(sc.robot.dof)
     seq, U, Y, val_mask = None, None, None, None
     if not plan.sequence:
@@ -244,7 +315,7 @@ def prepare(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = (), stop=
         X_val, Y_val, val_mask = seq.stacked(1)
     if stop is not None and held is not None:
         held.enter_context(stop.deferred())
-    tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard)
+    tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.trainer.tensorboard, name=tensorboard_name(cfg, overrides))
     saver = _Checkpoints(cfg, sc, learner, scaler, source, out_dir / "checkpoints")
 
     task = learner.task
@@ -337,14 +408,18 @@ def finish(job: TrainingJob) -> dict:
         "status": "completed", "val": m_val, "test": m_test,
         **task.named_scores(m_test, dof),
         "epochs_run": trainer.epoch, "best_epoch": trainer.best_epoch, "stopped_early": trainer.stopped_early,
-        "wall_time_s": time.perf_counter() - job.t0,
+        "stop_reason": stop_reason(trainer), "wall_time_s": time.perf_counter() - job.t0,
         **sizes,
         "class_names": names, "feature_names": list(saver.static["feature_names"]), "config": saver.plain_cfg,
         "output_dir": str(job.out_dir), "ur10fd_version": __version__,
     }
     _figures_and_tensorboard(cfg, job.tb, trainer, logits_te, y_te, m_val, m_test, names, job.out_dir, task)
     result["wall_time_s"] = time.perf_counter() - job.t0
+    result["warnings"] = warn_chance_traps(cfg, sc, log, again=True)  # issue 21 item 7: said again at the end
     write_json(job.out_dir / "metrics.json", result)
+    # the log ends with why the fit stopped and the result (the closing line)
+    log.info("stopped: %s", result["stop_reason"])
+    log.info("finished: %s", closing_line(result, job.out_dir))
     return result
 
 
