@@ -33,6 +33,7 @@ import math
 import os
 import random
 import tempfile
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -40,6 +41,7 @@ from typing import Any, Optional
 import numpy as np
 import torch
 
+from ur10fd import _checks
 from ur10fd.learn.models import MAX_PARAMETERS, build_model, check_widths, nonfinite
 from ur10fd.learn.normalisation import SCALERS, Scaler, scaler_from_state
 
@@ -449,47 +451,56 @@ def robot_node(config: Optional[dict]) -> dict:
 
 
 def _as_input(x, name: str) -> torch.Tensor:
-    """A NumPy array or torch tensor of float32 / float64 as a float64 CPU tensor; one line otherwise."""
+    """A NumPy array or torch tensor of float32 / float64 as a CPU tensor of its own dtype (a view
+    where it can be: :meth:`Diagnoser.diagnose` converts to float64 a chunk at a time); one line
+    for another type, dtype, a sparse layout or a tensor without data (the ``meta`` device)."""
     if isinstance(x, np.ndarray):
         if x.dtype not in (np.float32, np.float64):
             raise ValueError(f"{name} must be float32 or float64, got a numpy array of {x.dtype}")
-        return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float64))
+        if any(s < 0 for s in x.strides):
+            x = np.ascontiguousarray(x)
+        with warnings.catch_warnings():  # a read-only array: never written to
+            warnings.simplefilter("ignore", UserWarning)
+            return torch.from_numpy(x)
     if isinstance(x, torch.Tensor):
         if x.dtype not in (torch.float32, torch.float64):
             raise ValueError(f"{name} must be float32 or float64, got a torch tensor of {x.dtype}")
-        return x.detach().to("cpu", torch.float64)
+        if x.layout != torch.strided:
+            raise ValueError(f"{name} must be a dense tensor, got a {x.layout} one; call .to_dense() first")
+        if x.is_meta:
+            raise ValueError(f"{name} is a tensor on the meta device (a shape without data): give its values, "
+                             "a CPU or GPU tensor or a numpy array")
+        x = x.detach()
+        return x if x.device.type == "cpu" else x.to("cpu")
     raise ValueError(f"{name} must be a numpy array or a torch tensor (float32 or float64), got {type(x).__name__}")
 
 
-def _check_finite(t: torch.Tensor, name: str) -> None:
+def _check_finite(t: torch.Tensor, name: str, offset: int = 0) -> None:
     bad = ~torch.isfinite(t)
     if bool(bad.any()):
         row = int(bad.reshape(t.shape[0], -1).any(1).nonzero()[0])
-        raise ValueError(f"{name} has {int(bad.sum())} non-finite values (first in row {row}); all must be finite")
+        raise ValueError(f"{name} has {int(bad.sum())} non-finite values (first in row {row + offset}); "
+                         "all must be finite")
 
 
 #: A pose's rotation part may differ from an orthonormal matrix by this much (entries of R^T R - I).
-POSE_ORTHONORMAL_TOL = 1e-3
+POSE_ORTHONORMAL_TOL = _checks.ORTHONORMAL_TOL
 
 
 def check_poses(pose: torch.Tensor, name: str = "pose") -> None:
-    """(N, 4, 4) finite homogeneous rigid transforms: bottom row [0 0 0 1], rotation part
-    orthonormal to :data:`POSE_ORTHONORMAL_TOL`; one line naming the first bad row otherwise."""
-    if pose.shape[0] == 0:
-        return
-    bottom = pose[:, 3, :] - torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=pose.dtype)
-    off = bottom.abs().amax(1) > 1e-6
-    if bool(off.any()):
-        k = int(off.nonzero()[0])
-        raise ValueError(f"{name}[{k}] is not a homogeneous transform: its bottom row is {pose[k, 3].tolist()}, "
-                         "must be [0, 0, 0, 1] (poses are (N, 4, 4) matrices [R p; 0 1], p in metres)")
-    R = pose[:, :3, :3]
-    err = (R.transpose(1, 2) @ R - torch.eye(3, dtype=pose.dtype)).abs().amax((1, 2))
-    bad = err > POSE_ORTHONORMAL_TOL
-    if bool(bad.any()):
-        k = int(bad.nonzero()[0])
-        raise ValueError(f"{name}[{k}] is not a rigid transform: its rotation part is not orthonormal "
-                         f"(max |R^T R - I| = {float(err[k]):.3g} > {POSE_ORTHONORMAL_TOL})")
+    """(N, 4, 4) finite homogeneous rigid transforms (:func:`ur10fd._checks.check_rigid`: bottom row
+    [0 0 0 1], rotation part orthonormal to :data:`POSE_ORTHONORMAL_TOL` with det +1); one line
+    naming the first bad row otherwise."""
+    _checks.check_rigid(pose, name)
+
+
+#: :meth:`Diagnoser.diagnose` works through a motion this many samples at a time (the checks, the
+#: features, the network): its working memory is bounded by the chunk, not by the motion (the
+#: answers are per sample or causal; a sequence model's state or window is carried across chunks).
+DIAGNOSE_CHUNK = 32768
+#: Bytes a sample of a motion costs :meth:`Diagnoser.diagnose` beyond its chunk: its answers and
+#: raw outputs (float64), the sample times and their steps; checked against the memory budget.
+_BYTES_PER_OUTPUT = 8
 
 
 #: A sequence model refuses a log whose sample rate (1 / the median step of ``t_s``) differs from
@@ -621,10 +632,12 @@ class Diagnoser:
     @torch.no_grad()
     def outputs(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
         """The model's raw outputs (N, C) float64 of a motion (logits, offsets: what the task's
-        scores take), with every check of :meth:`diagnose`."""
-        X, t = self._features(q_cmd_rad, pose, t_s)
-        self.check_rate(t)
-        return self.logits(X).to(torch.float64)
+        scores take), with every check of :meth:`diagnose`, a chunk at a time."""
+        q, P = self.check_inputs(q_cmd_rad, pose, t_s, answers=False)
+        out = torch.empty((q.shape[0], len(self.class_names)), dtype=torch.float64)
+        for s, e, y in self._output_chunks(q, P):
+            out[s:e] = y
+        return out
 
     @torch.no_grad()
     def diagnose(self, q_cmd_rad, pose, t_s=None):
@@ -639,18 +652,38 @@ class Diagnoser:
         faulty), ``offset_deg`` (N, dof: true minus commanded angle, a lagging joint reads
         negative). A sequence model runs causally over the N samples as one motion (the answer at
         k sees samples 0..k) and checks ``t_s``'s rate against the rate it was trained at
-        (:meth:`check_rate`; without ``t_s`` the samples are taken as at that rate).
+        (:meth:`check_rate`; without ``t_s`` the samples are taken as at that rate). N = 0: the
+        answers of the same kind with no rows.
 
-        The features are computed here, in float64 (a pose-only model does not use ``q_cmd_rad``
-        beyond its checks). Wrong types, shapes, non-finite values or a pose that is no rigid
-        transform are refused with a one-line ``ValueError``."""
+        Every input is checked first (:meth:`check_inputs`), then the features are computed in
+        float64 and the network run :data:`DIAGNOSE_CHUNK` samples at a time (a sequence model's
+        state or window carried across the chunks: the answers equal those of one call on the
+        whole motion), so the memory a call needs beyond its answers is bounded."""
+        q, P = self.check_inputs(q_cmd_rad, pose, t_s)
+        N = q.shape[0]
         if self.returns_posteriors:
-            X, _ = self._features(q_cmd_rad, pose, t_s)
-            return torch.softmax(self.logits(X).to(torch.float64), dim=-1)
-        return {k: v.to(torch.float64) for k, v in self.task_kind.decode(self.outputs(q_cmd_rad, pose, t_s)).items()}
+            post = torch.empty((N, len(self.class_names)), dtype=torch.float64)
+            for s, e, y in self._output_chunks(q, P):
+                post[s:e] = torch.softmax(y, dim=-1)
+            return post
+        task = self.task_kind
+        widths = {k: v.shape[1] for k, v in task.decode(torch.zeros(1, len(self.class_names),
+                                                                    dtype=torch.float64)).items()}
+        res = {k: torch.empty((N, w), dtype=torch.float64) for k, w in widths.items()}
+        for s, e, y in self._output_chunks(q, P):
+            for k, v in task.decode(y).items():
+                res[k][s:e] = v
+        return res
 
-    def _features(self, q_cmd_rad, pose, t_s) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
-        """The raw features (N, F) float64 of checked inputs, and ``t_s`` as float64 (or None)."""
+    def check_inputs(self, q_cmd_rad, pose, t_s=None, answers: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+        """Every check of :meth:`diagnose`, before any work, each refusal one ``ValueError`` line:
+        types, dtypes (float32 / float64) and shapes; the motion's size against the memory budget
+        (its answers); then, a chunk at a time, finite values, rigid transforms (det +1), positions
+        within reach (:func:`ur10fd._checks.far_positions`: the log readers' rule, with the arm's
+        reach), commanded joints within the arm's limits; the FK of the commanded joints near the
+        measured positions (:func:`ur10fd._checks.inconsistency`); ``t_s`` finite, increasing at the
+        trained rate (a sequence model). Returns q (N, dof), pose (N, 4, 4) as CPU tensors of their
+        own dtype (views where they can be)."""
         dof = self.dof
         q = _as_input(q_cmd_rad, "q_cmd_rad")
         P = _as_input(pose, "pose")
@@ -658,20 +691,83 @@ class Diagnoser:
             raise ValueError(f"q_cmd_rad must have shape (N, {dof}) for this {dof}-joint model, got {tuple(q.shape)}")
         if P.ndim != 3 or P.shape[1:] != (4, 4):
             raise ValueError(f"pose must have shape (N, 4, 4), got {tuple(P.shape)}")
-        if P.shape[0] != q.shape[0]:
-            raise ValueError(f"pose has {P.shape[0]} samples but q_cmd_rad {q.shape[0]}; give one pose per command")
+        N = q.shape[0]
+        if P.shape[0] != N:
+            raise ValueError(f"pose has {P.shape[0]} samples but q_cmd_rad {N}; give one pose per command")
         t = None
         if t_s is not None:
             t = _as_input(t_s, "t_s")
-            if t.shape != (q.shape[0],):
-                raise ValueError(f"t_s must have shape ({q.shape[0]},) (one time per sample), got {tuple(t.shape)}")
+            if t.shape != (N,):
+                raise ValueError(f"t_s must have shape ({N},) (one time per sample), got {tuple(t.shape)}")
+        width = len(self.class_names) * (2 if answers else 1) + (4 if t is not None else 0)
+        _checks.check_memory(N, _BYTES_PER_OUTPUT * width, f"{self.source}: diagnose()")
+        if t is not None:
+            t = t.to(torch.float64)
             _check_finite(t, "t_s")
-        if q.shape[0]:
-            _check_finite(q, "q_cmd_rad")
-            _check_finite(P, "pose")
-        check_poses(P)
+        robot = self.robot
+        reach = _checks.reach_bound_m(robot)
+        for s in range(0, N, DIAGNOSE_CHUNK):
+            e = min(N, s + DIAGNOSE_CHUNK)
+            qc, Pc = q[s:e].to(torch.float64), P[s:e].to(torch.float64)
+            _check_finite(qc, "q_cmd_rad", s)
+            _check_finite(Pc, "pose", s)
+            _checks.check_rigid(Pc, "pose", s)
+            r, far, _, what = _checks.far_positions(Pc, reach)
+            if far.numel():
+                k = int(far[0])
+                hint = (": poses must be in metres (these look like mm)" if float(r[k]) > 100 * reach else
+                        ": poses must be the tool0 pose in metres in the robot's base frame")
+                raise ValueError(f"pose[{k + s}]: position {float(r[k]):.4g} m from the robot base is beyond {what} "
+                                 f"of robot {robot.name!r}{hint}")
+            _checks.check_joints(qc, robot, "q_cmd_rad", s)
+        bad = _checks.inconsistency(q, P, robot)
+        if bad is not None:
+            med, limit, k = bad
+            raise ValueError(f"q_cmd_rad and pose disagree: {_checks.consistency_message(med, limit, robot)} "
+                             f"(worst: sample {k})")
+        self.check_rate(t)
+        return q, P
+
+    def _output_chunks(self, q: torch.Tensor, P: torch.Tensor, chunk: Optional[int] = None):
+        """(start, end, raw outputs (end - start, C) float64) of checked inputs, :data:`DIAGNOSE_CHUNK`
+        samples at a time: a per-sample model chunk by chunk; a sequence model with a finite
+        receptive field R (TCN, window MLP) each chunk with the R - 1 samples before it (the
+        outputs of those dropped); a GRU with its hidden state carried from chunk to chunk; any
+        other sequence model in one call."""
+        N = q.shape[0]
+        chunk = int(chunk or DIAGNOSE_CHUNK)
         feats = self.features
-        return feats.compute(q, P, self.robot if feats.needs_nominal else None), t
+        robot = self.robot if feats.needs_nominal else None
+
+        def features(lo: int, hi: int) -> torch.Tensor:
+            return feats.compute(q[lo:hi].to(torch.float64).contiguous(), P[lo:hi].to(torch.float64).contiguous(),
+                                 robot)
+
+        if N == 0:
+            return
+        model = self.model
+        if not self.sequence:
+            for s in range(0, N, chunk):
+                e = min(N, s + chunk)
+                yield s, e, self.logits(features(s, e)).to(torch.float64)
+            return
+        from ur10fd.learn.sequence import GRUModel
+
+        span = getattr(model, "receptive_field", None)
+        if isinstance(span, int) and span >= 1:
+            for s in range(0, N, chunk):
+                e, lo = min(N, s + chunk), max(0, s - (span - 1))
+                yield s, e, self.logits(features(lo, e))[s - lo:].to(torch.float64)
+        elif isinstance(model, GRUModel):
+            dtype = next(model.parameters()).dtype
+            h = None
+            for s in range(0, N, chunk):
+                e = min(N, s + chunk)
+                U = self.scaler(features(s, e)).to(dtype)
+                y, h = model.gru(model._mapped(U[None]), h)
+                yield s, e, model.head(y)[0].to(torch.float64)
+        else:  # a sequence model of unknown memory: one call (the budget was checked)
+            yield 0, N, self.logits(features(0, N)).to(torch.float64)
 
 
 def resolve_checkpoint(name_or_path: str | Path, key: str = "checkpoint") -> Path:
