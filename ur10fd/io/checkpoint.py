@@ -475,12 +475,14 @@ def _as_input(x, name: str) -> torch.Tensor:
     raise ValueError(f"{name} must be a numpy array or a torch tensor (float32 or float64), got {type(x).__name__}")
 
 
-def _check_finite(t: torch.Tensor, name: str, offset: int = 0) -> None:
+def _check_finite(t: torch.Tensor, name: str, offset: int = 0, whole: Optional[torch.Tensor] = None) -> None:
+    """``t``, rows ``offset``.. of ``whole`` (if given: the count is of all of it), finite."""
     bad = ~torch.isfinite(t)
     if bool(bad.any()):
         row = int(bad.reshape(t.shape[0], -1).any(1).nonzero()[0])
-        raise ValueError(f"{name} has {int(bad.sum())} non-finite values (first in row {row + offset}); "
-                         "all must be finite")
+        n = int(bad.sum()) if whole is None else sum(int((~torch.isfinite(whole[s:s + DIAGNOSE_CHUNK])).sum())
+                                                     for s in range(0, whole.shape[0], DIAGNOSE_CHUNK))
+        raise ValueError(f"{name} has {n} non-finite values (first in row {row + offset}); all must be finite")
 
 
 #: A pose's rotation part may differ from an orthonormal matrix by this much (entries of R^T R - I).
@@ -709,8 +711,8 @@ class Diagnoser:
         for s in range(0, N, DIAGNOSE_CHUNK):
             e = min(N, s + DIAGNOSE_CHUNK)
             qc, Pc = q[s:e].to(torch.float64), P[s:e].to(torch.float64)
-            _check_finite(qc, "q_cmd_rad", s)
-            _check_finite(Pc, "pose", s)
+            _check_finite(qc, "q_cmd_rad", s, q)
+            _check_finite(Pc, "pose", s, P)
             _checks.check_rigid(Pc, "pose", s)
             r, far, _, what = _checks.far_positions(Pc, reach)
             if far.numel():
