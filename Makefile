@@ -18,11 +18,15 @@ install: $(STAMP)
 train: $(STAMP)
 	$(PY) -m ur10fd.train $(ARGS)
 
+# make test: the fast suite, 2 workers (pytest-xdist), the 15 slowest tests listed at the end;
+# make test-all: every test (the slow ones too) and hypothesis's full example counts (CI runs it).
+TEST_FLAGS ?= -n 2 --dist loadfile --durations=15
+
 test: $(STAMP)
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest -q $(TEST_FLAGS) $(ARGS)
 
 test-all: $(STAMP)
-	$(PY) -m pytest -q -m '' $(ARGS)
+	HYPOTHESIS_PROFILE=full $(PY) -m pytest -q -m '' $(TEST_FLAGS) $(ARGS)
 
 # Tables V and VI with three protocols x 3 seeds, regenerated into experiments/ (about 13 min on 2 cores)
 reproduce: $(STAMP)

@@ -95,6 +95,7 @@ def sweeps8(tmp_path_factory):
 def _members_equal_their_jobs_alone(sweeps: dict, n_jobs: int) -> None:
     basic, batched = jobs_of(sweeps["basic"]), jobs_of(sweeps["batched"])
     assert len(basic) == n_jobs and set(basic) == set(batched)
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_batched_last_pt_resumes_under_the_basic_launcher(sweeps, tmp_path):
     name = next(n for n in jobs_of(sweeps["basic"]) if "patience=100000" in n)
     finals = {}
@@ -215,6 +216,7 @@ def scg_tolerance(key: str, state: dict, n_train: int, sigma: float, epochs: int
     return base
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_trainscg_members_equal_their_jobs_alone_while_scg_is_not_chaotic(tmp_path):
     """trainscg magnifies rounding (one ulp of the starting weights reaches 1e-9 after 10-20
     epochs, unbatched as well, and another CPU's kernels round otherwise), so the launcher check
@@ -260,6 +262,7 @@ def test_float32_batched_sweep_agrees_with_basic_on_the_mean_over_seeds(tmp_path
     assert abs(means["basic"] - means["batched"]) <= 1.0, means
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_cosine_schedule_members_equal_their_jobs_alone(tmp_path):
     """Each member's own schedule (its scheduler steps its own learning rate, which the batched
     Adam takes per member), with the Adam protocol's 20 mini-batches per epoch."""
@@ -321,6 +324,7 @@ def test_preflight_takes_a_sweep_of_quoted_values():
     assert sorted(set(seen)) == ["a b", "c=d"]
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_traingdx_checkpoints_load_and_resume(sweeps, tmp_path):
     """A traingdx checkpoint (its optimiser state holds its own "gdx" entry beside the
     parameters') loads for evaluation and resumes, from either launcher; any other named entry is

@@ -124,7 +124,7 @@ def _same_member_state(a: dict, b: dict) -> None:
 # --------------------------------------------------------------------------------------------
 # (1) every member as if alone
 # --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("loss_scale,epochs", [(1.0, 400), (1 / 7, 150)])
+@pytest.mark.parametrize("loss_scale,epochs", [pytest.param(1.0, 400, marks=pytest.mark.slow), (1 / 7, 150)])
 def test_trainscg_training_equals_each_member_alone(loss_scale, epochs):
     """400 epochs pass the restart to steepest descent at epoch P = 371; every branch of trainscg
     is taken (and taken alike: the trajectories agree at every epoch)."""

@@ -26,6 +26,7 @@ def test_numpy_dh_reference_equals_closed_form():
         assert np.abs(T.astype(np.float64) - dh_fk(q).numpy()).max() < tol
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_bench_quick_runs_and_writes_sane_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert bench.main(["--quick", "--out", str(out)]) == 0

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -22,6 +24,7 @@ def test_readme_names_every_entry_point():
         assert cmd in readme, cmd
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_readme_test_table_is_what_pytest_collects():
     import subprocess
     import sys

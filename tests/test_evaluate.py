@@ -87,17 +87,25 @@ def test_refuses_other_robot(tiny_ckpt, tmp_path):
                                                 "trajectory.start_deg=[0,0]", "trajectory.end_deg=[10,10]"], tmp_path / "x")
 
 
-def test_cli_one_line_errors(tmp_path):
+def _shipped() -> str:
     from ur10fd.resources import SHIPPED_MODELS
 
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    shipped = ", ".join(sorted(SHIPPED_MODELS))
     assert {"study", "workspace", "workspace_multi"} <= set(SHIPPED_MODELS)
-    for args, msg in ([[], "checkpoint is required"], [["checkpoint=/nope.pt"], f"checkpoint='/nope.pt' is not allowed: must be a shipped model ({shipped})"],
-                      [["checkpoint=x.pt", "split=half"], "split='half' is not allowed: must be one of all, test"]):
-        r = subprocess.run([sys.executable, "-m", "ur10fd.evaluate", *args], cwd=tmp_path, capture_output=True,
-                           text=True, env=env)
-        assert r.returncode == 2 and msg in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    return ", ".join(sorted(SHIPPED_MODELS))
+
+
+@pytest.mark.parametrize("args, msg", [
+    ([], "checkpoint is required"),
+    pytest.param(["checkpoint=/nope.pt"], "checkpoint='/nope.pt' is not allowed: must be a shipped model ({shipped})",
+                 marks=pytest.mark.slow),
+    pytest.param(["checkpoint=x.pt", "split=half"], "split='half' is not allowed: must be one of all, test",
+                 marks=pytest.mark.slow)], ids=["no checkpoint", "missing file", "bad split"])
+def test_cli_one_line_errors(args, msg, tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    msg = msg.format(shipped=_shipped())
+    r = subprocess.run([sys.executable, "-m", "ur10fd.evaluate", *args], cwd=tmp_path, capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 2 and msg in r.stderr and r.stderr.count("\n") == 1, r.stderr
 
 
 def test_checkpoint_of_a_resumed_run_whose_origin_moved(tiny_ckpt, tmp_path):

@@ -247,6 +247,7 @@ def test_evaluate_style_sync_refuses_typed_knobs_and_resets_stale_ones():
     assert OmegaConf.to_container(compose_config("train", ["fault=range"]).fault, resolve=False)["onset_s"] == "${onset_s}"
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_the_train_command_refuses_a_knob_that_cannot_reach_the_fault(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ur10fd.train", "fault=range", "fault_deg=0.3"],
                        capture_output=True, text=True, cwd=tmp_path, timeout=120)

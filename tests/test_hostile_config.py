@@ -5,6 +5,8 @@ memory."""
 
 import pytest
 from hypothesis import HealthCheck, given, settings
+
+from fuzz import examples
 from hypothesis import strategies as st
 
 from ur10fd.config.monitor import validate as validate_monitor
@@ -38,13 +40,13 @@ def _one_line_or_accepted(args, check, entry="train"):
     return "accepted"
 
 
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(50), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(KEYS), value=values)
 def test_any_training_override_is_accepted_or_refused_in_one_line(key, value):
     _one_line_or_accepted([f"{key}={override_text(value)}"], validate)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(15), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(["freq", "fault_deg", "onset_s", "joint", "trajectory.duration_s", "decision.n",
                             "decision.enter", "decision.exit", "decision.smoothing", "recording.position_unit",
                             "log", "threads"]), value=values)
@@ -52,7 +54,7 @@ def test_any_monitor_override_is_accepted_or_refused_in_one_line(key, value):
     _one_line_or_accepted(["checkpoint=study", f"{key}={override_text(value)}"], validate_monitor, "monitor")
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(freq=st.floats(min_value=1.0, max_value=1e12, allow_subnormal=False), duration=st.floats(min_value=0.1, max_value=1e9, allow_subnormal=False))
 def test_no_accepted_job_exceeds_the_memory_budget(freq, duration):
     """A sampling rate and duration either fit the budget (1 GB here) or are refused before any work."""
@@ -101,7 +103,7 @@ def test_a_disturbance_is_a_fault_even_without_an_offset():
 
 
 @pytest.mark.slow
-@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(600), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(KEYS), value=values)
 def test_many_training_overrides_are_accepted_or_refused_in_one_line(key, value):
     _one_line_or_accepted([f"{key}={override_text(value)}"], validate)

@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 import torch
 from hypothesis import event, given, settings
+
+from fuzz import examples
 from hypothesis import strategies as st
 
 from ur10fd.io import robot_log
@@ -20,7 +22,7 @@ from ur10fd.sim.faults import FaultSpec
 from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import make_trajectory
 
-FUZZ = settings(max_examples=60, deadline=None)
+FUZZ = settings(max_examples=examples(60), deadline=None)
 
 
 def _simulate(robot, path: Path, **kw) -> Path:

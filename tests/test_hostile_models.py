@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 import torch
 from hypothesis import event, given, settings
+
+from fuzz import examples
 from hypothesis import strategies as st
 
 from ur10fd import jobs
@@ -37,7 +39,7 @@ from ur10fd.sim.plant import Plant
 from ur10fd.sim.trajectory import make_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
-FUZZ = settings(max_examples=40, deadline=None)
+FUZZ = settings(max_examples=examples(40), deadline=None)
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
 
 
@@ -234,6 +236,7 @@ def test_monitor_records_diagnosis_failures_and_fails_after_writing(exported_pat
     assert s["false_alarms"]["decision_events"] == 0 and s["false_alarms"]["decision_sample_fraction"] == 0.0
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_monitor_cli_exits_2_on_a_model_that_overflows(tiny_checkpoint, tmp_path):
     """Finite weights (load accepts them) whose logits overflow: one line, status 2, outputs written."""
     path = overflow_checkpoint(tiny_checkpoint, tmp_path / "overflow.pt")

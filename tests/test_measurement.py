@@ -7,6 +7,8 @@ import math
 import pytest
 import torch
 from hypothesis import HealthCheck, given, settings
+
+from fuzz import examples
 from hypothesis import strategies as st
 
 from ur10fd.config.build import build_scenario
@@ -238,7 +240,7 @@ _values = st.one_of(_numbers, st.lists(_numbers, max_size=4), st.lists(st.lists(
 
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(30), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(["measurement.position_mm", "measurement.orientation_deg", "measurement.quantisation_deg",
                             "measurement.bias_mm", "measurement.bias_deg", "measurement.true_origin_mm",
                             "fault.size_deg", "fault.amplitude_deg", "fault.disturbance_hz", "fault.sign",

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import given, settings
+
+from fuzz import examples
 from hypothesis import strategies as st
 
 from ur10fd import jobs
@@ -286,7 +288,7 @@ def _reference(seq, on, off, n_on, n_off):
     return out
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seq=st.lists(st.floats(0.0, 1.0, allow_subnormal=False), max_size=60), n_on=st.integers(1, 6),
        n_off=st.integers(1, 6), on=st.floats(0.05, 0.95, allow_subnormal=False),
        gap=st.floats(0.0, 1.0, allow_subnormal=False))

@@ -53,6 +53,7 @@ def run_copy(first_run, tmp_path):
     return dst
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_two_jobs_started_together_land_in_two_folders(tmp_path):
     args = [sys.executable, "-m", "ur10fd.train", *TINY]
     procs = [subprocess.Popen(args, cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -137,6 +138,7 @@ def test_a_folder_held_by_a_running_job_is_refused(tmp_path):
     assert [p.name for p in run.iterdir()] == [".ur10fd.lock"] and not list(tmp_path.glob("run.prev-*"))
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_a_rerun_sweep_is_refused_or_moved_aside_whole(tmp_path):
     base = ["-m", "experiment=quick", "freq=50", "hydra.sweep.dir=sweep"]
     r = cli("train", base, tmp_path)
@@ -162,6 +164,7 @@ def test_a_rerun_sweep_is_refused_or_moved_aside_whole(tmp_path):
     assert not (job / "metrics.json").exists()
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_a_sweep_job_whose_folder_name_would_be_too_long_gets_a_short_one(tmp_path):
     from ur10fd.jobs.entry import NAME_MAX, sweep_subdir
 

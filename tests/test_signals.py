@@ -55,7 +55,7 @@ def states_equal(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
-@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)], ids=["SIGTERM", "SIGINT"])
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), pytest.param(signal.SIGINT, 130, marks=pytest.mark.slow)], ids=["SIGTERM", "SIGINT"])
 def test_a_signal_stops_at_an_epoch_boundary_and_the_resume_is_bit_exact(tmp_path, sig, status):
     run = tmp_path / "run"
     proc = start(run)
@@ -95,6 +95,7 @@ def test_a_signal_stops_at_an_epoch_boundary_and_the_resume_is_bit_exact(tmp_pat
     assert [h["val_loss"] for h in a["trainer"]["history"]] == [h["val_loss"] for h in b["trainer"]["history"]]
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_a_signal_before_the_first_epoch_stops_cleanly(tmp_path):
     run = tmp_path / "run"
     proc = start(run)
@@ -112,6 +113,7 @@ def test_a_signal_before_the_first_epoch_stops_cleanly(tmp_path):
     assert leftovers <= {".hydra", ".ur10fd.lock", "train.log", "error.json"}, leftovers
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_kill_9_leaves_whole_files_and_a_last_pt_that_resumes(tmp_path):
     run = tmp_path / "run"
     proc = start(run)

@@ -217,6 +217,7 @@ def test_traingdx_training_runs_full_batch(tmp_path):
 
 
 # ---- sweep -----------------------------------------------------------------------------------
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_two_job_sweep_subprocess(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     r = subprocess.run([sys.executable, "-m", "ur10fd.train", "-m", "experiment=quick", "freq=50,80",

@@ -84,6 +84,7 @@ def test_one_motion_is_cut_into_time_blocks_split_by_block():
 
 
 # ---- end to end --------------------------------------------------------------------------------
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_gru_trains_through_the_cli_and_exits_0(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ur10fd.train", *GRU, "freq=50", "data.window=10", "data.n_motions=10",
                         "trainer.max_epochs=3", "trainer.progress=none", "hydra.run.dir=run"],
@@ -245,6 +246,7 @@ def test_cli_refusal_exits_2_before_any_work(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "outputs").exists()
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_export_refuses_a_sequence_checkpoint_and_the_monitor_one_off_its_rate(gru_run, tmp_path):
     """export writes per-sample classifiers only; the monitor runs a sequence model at its
     training rate (20 Hz here) and refuses the default 200 Hz scenario in one line."""

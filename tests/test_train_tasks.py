@@ -91,6 +91,7 @@ def test_multilabel_on_multi_faults_end_to_end(multilabel_run):
     assert objective(result) == m["val"]["exact_match"]
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_multilabel_cli_exits_0_and_writes_its_scalars(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ur10fd.train", "task=fault_multilabel", *MULTI, "freq=10",
                         "trainer.max_epochs=2", "trainer.progress=none", "trainer.figures=false", "hydra.run.dir=run"],
