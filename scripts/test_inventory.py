@@ -1,9 +1,9 @@
-"""Print the README's "What is tested" table: every test file, what it covers (its docstring's
+"""Print the "What is tested" table of docs/testing.md: every test file, what it covers (its docstring's
 first line) and how many tests it holds, fast and slow, as pytest collects them.
 
     python scripts/test_inventory.py            # print the table
-    python scripts/test_inventory.py --check    # exit 1 if README.md's table differs
-    python scripts/test_inventory.py --write    # replace README.md's table with the collected one
+    python scripts/test_inventory.py --check    # exit 1 if docs/testing.md's table differs
+    python scripts/test_inventory.py --write    # replace docs/testing.md's table with the collected one
 """
 
 import argparse
@@ -49,17 +49,17 @@ def main() -> int:
     if not (args.check or args.write):
         print(text)
         return 0
-    readme = (REPO / "README.md").read_text()
+    readme = (REPO / "docs" / "testing.md").read_text()
     inside = readme.split(BEGIN, 1)[1].split(END, 1)[0].strip() if BEGIN in readme else ""
     if args.write:
         if BEGIN not in readme:
-            print(f"README.md has no {BEGIN} marker")
+            print(f"docs/testing.md has no {BEGIN} marker")
             return 1
         head, rest = readme.split(BEGIN, 1)
-        (REPO / "README.md").write_text(f"{head}{BEGIN}\n{text}\n{END}{rest.split(END, 1)[1]}")
+        (REPO / "docs" / "testing.md").write_text(f"{head}{BEGIN}\n{text}\n{END}{rest.split(END, 1)[1]}")
         return 0
     if inside != text:
-        print("README.md's test table is stale: run python scripts/test_inventory.py and paste it between the markers")
+        print("docs/testing.md's test table is stale: run python scripts/test_inventory.py --write")
         return 1
     return 0
 

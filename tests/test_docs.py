@@ -1,4 +1,4 @@
-"""The README quotes generated files; keep the quotes true."""
+"""The README and docs/ quote generated files and link each other; keep the quotes and links true."""
 
 from pathlib import Path
 
@@ -7,13 +7,23 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 
 
-def test_readme_quotes_bench_md():
+def test_the_performance_page_quotes_bench_md():
     bench_md = (REPO / "bench.md").read_text().splitlines()
-    readme = (REPO / "README.md").read_text()
+    page = (REPO / "docs" / "performance.md").read_text()
     rows = [line for line in bench_md if line.startswith("| ")]
     assert len(rows) >= 10
     for line in rows:
-        assert line in readme, f"README.md does not quote bench.md's line: {line}"
+        assert line in page, f"docs/performance.md does not quote bench.md's line: {line}"
+
+
+def test_readme_links_resolve():
+    """Every relative link of the README and docs/ names a file that exists."""
+    import re
+
+    for page in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
+        for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", page.read_text()):
+            if "://" not in target:
+                assert (page.parent / target).exists(), f"{page.relative_to(REPO)} links to missing {target}"
 
 
 def test_readme_names_every_entry_point():
