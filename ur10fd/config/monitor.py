@@ -114,7 +114,7 @@ def validate(cfg: DictConfig | dict) -> None:
             _fail("window", c.window, "1 for a trained model (a window is a baseline's: checkpoint=bayes or ls)")
     check_window(c.window)
     check_keys(c)
-    sc = build_scenario(c)
+    sc = build_scenario(c, own_motion=not c.log)  # a log's onset: against the log's own span, once it is read
     if not c.log:
         check_memory(c, sc, 1, "the monitored motion")
     dof = sc.robot.dof

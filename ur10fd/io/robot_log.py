@@ -44,6 +44,7 @@ from typing import Iterator, List, NamedTuple, Optional, Sequence
 import numpy as np
 import torch
 
+from ur10fd import _checks
 from ur10fd.sim.faults import joint_mask
 from ur10fd.sim.rotations import invert_pose, matrix_to_rotvec, pose_vector_to_matrix, rotvec_to_matrix
 from ur10fd.sim.plant import Plant
@@ -66,10 +67,11 @@ GAP_FACTOR = 5.0
 #: Median sample periods a robot log can have (s): 10 kHz .. 1 Hz; UR controllers record at
 #: 125 Hz (CB3) or 500 Hz (e-Series). Outside it the time unit is wrong (``recording.time_unit``).
 PERIOD_RANGE_S = (1e-4, 1.0)
-#: Without ``reach_m``, a position farther than this from the robot base (m) is refused.
-MAX_POSITION_M = 5.0
+#: Without ``reach_m``, a position farther than this from the robot base (m) is refused (the rule's
+#: home: :mod:`ur10fd._checks`, shared with ``Diagnoser.check_inputs``).
+MAX_POSITION_M = _checks.MAX_POSITION_M
 #: With ``reach_m``, a position farther than ``REACH_MARGIN * reach_m`` is refused.
-REACH_MARGIN = 1.5
+REACH_MARGIN = _checks.REACH_MARGIN
 #: With ``position_unit=mm``, a log whose positions all lie within this many units of its origin
 #: is in metres.
 MIN_POSITION_MM = 5.0
@@ -161,7 +163,7 @@ def _cell(s: str, n: int = 40) -> str:
 
 
 def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] = None,
-             joint_names: Optional[Sequence[str]] = None) -> RobotLog:
+             joint_names: Optional[Sequence[str]] = None, robot=None) -> RobotLog:
     """Read a ``ur_rtde`` (comma) or RTDE client (space) recording.
 
     A directory or a ``.mcap`` / ``.db3`` file is a ROS 2 bag, read by :func:`ur10fd.io.rosbag.read_bag`
@@ -178,12 +180,18 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
     column: a cell that is not a finite number, time that does not increase, a line too long, a byte
     that is not UTF-8, positions in mm read as m (or m as mm), time in ms/us/ns read as s. A gap in
     time is not refused: it is recorded in :attr:`RobotLog.gaps`.
+
+    The joints and the pose are checked by the rules of :mod:`ur10fd._checks` that
+    ``Diagnoser.check_inputs`` applies (:func:`check_motion`): every commanded joint within the
+    limits of ``robot`` (a :class:`ur10fd.sim.robot.Robot`; without one, one turn each way), with a
+    "looks like degrees" hint; with ``robot``, its reach bounds the positions (unless ``reach_m`` is
+    given) and the FK of the commanded joints must be near the measured positions.
     """
     path = Path(path)
     from ur10fd.io.rosbag import is_bag, read_bag  # here: rosbag imports this module
 
     if path.is_dir() or is_bag(path):
-        return read_bag(path, joint_names, fmt, reach_m, dof=dof)
+        return read_bag(path, joint_names, fmt, reach_m, dof=dof, robot=robot)
     if not path.is_file():
         raise ValueError(f"log {str(path)!r} does not exist")
     delim_name = _choice("delimiter", _get(fmt, "delimiter", "auto"), ("auto", *DELIMITERS))
@@ -194,8 +202,7 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
     max_line = _get(fmt, "max_line_bytes", MAX_LINE_BYTES)
     if isinstance(max_line, bool) or not isinstance(max_line, int) or max_line < 1:
         raise ValueError(f"recording.max_line_bytes={max_line!r} is not allowed: must be an integer >= 1")
-    if reach_m is not None:
-        _number("reach_m", reach_m, 0.0, "a reach > 0 m")
+    reach_m = _reach(robot, reach_m)
     time_col, pose_prefix = _get(fmt, "time_column", "timestamp"), _get(fmt, "pose_columns", "actual_TCP_pose")
     wanted = ([time_col] + [f"{_get(fmt, 'q_columns', 'target_q')}_{j}" for j in range(dof)]
               + [f"{pose_prefix}_{j}" for j in range(6 if pose_format == "rotvec" else 7)])
@@ -221,8 +228,40 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
     tool = pose_vector_to_matrix(_pose_vector("tcp_offset", _get(fmt, "tcp_offset", [0.0] * 6)))
     T = B @ T @ invert_pose(tool)
     _check_positions(path, T, pv[:, :3], pose_prefix, pos_unit, reach_m, line_no)
+    q_col = _get(fmt, "q_columns", "target_q")
+    check_motion(path, data[:, 1:1 + dof], T, robot, lambda k, j: f"line {line_no[k]}, column {q_col}_{j}",
+                 lambda k: f"line {line_no[k]}", f"columns {q_col}_0..{dof - 1} and {pose_prefix}",
+                 "recording.q_columns, recording.base_offset, recording.tcp_offset")
     return RobotLog(str(path), t_s, data[:, 1:1 + dof], T, header, "comma" if split.delim == "," else "space",
                     gaps, period, time_unit)
+
+
+def _reach(robot, reach_m: Optional[float]) -> Optional[float]:
+    """The checked ``reach_m``, or without it the reach of ``robot`` (None without either)."""
+    if reach_m is not None:
+        return _number("reach_m", reach_m, 0.0, "a reach > 0 m")
+    return _checks.reach_bound_m(robot) if robot is not None else None
+
+
+def check_motion(path, q: torch.Tensor, T: torch.Tensor, robot, joint_at, sample_at, what: str, keys: str) -> None:
+    """A log's commanded joints ``q`` (N, dof) rad and poses ``T`` (N, 4, 4) by the rules of
+    :mod:`ur10fd._checks` (those of ``Diagnoser.check_inputs``): every joint within the limits of
+    ``robot`` (:func:`~ur10fd._checks.joint_limits`; without a robot one turn each way), then with a
+    robot the FK of the joints near the measured positions (:func:`~ur10fd._checks.inconsistency`).
+    One ``ValueError`` line naming ``path`` and the place: ``joint_at(k, j)`` (row k, joint j),
+    ``sample_at(k)`` (row k); ``what``: the columns / topics, ``keys``: the keys to check."""
+    lower, upper = _checks.joint_limits(robot, q.shape[1])
+    hit = _checks.outside_limits(q, lower, upper)
+    if hit is not None:
+        k, j = hit
+        raise ValueError(f"{path}: {joint_at(k, j)}: {_checks.limits_message(q, k, j, lower, upper, robot)}")
+    if robot is None:
+        return
+    bad = _checks.inconsistency(q, T, robot)
+    if bad is not None:
+        med, limit, k = bad
+        raise ValueError(f"{path}: {what}: {_checks.consistency_message(med, limit, robot)} (worst: {sample_at(k)}; "
+                         f"check {keys})")
 
 
 def _pose_vector(key: str, v) -> torch.Tensor:
@@ -372,10 +411,7 @@ def _check_positions(path: Path, T: torch.Tensor, p_raw: torch.Tensor, pose_pref
     """Refuses positions beyond the arm's reach (mm read as m: the hint says so) and, with
     ``position_unit=mm``, positions that all lie within a few mm of the origin (m read as mm)."""
     cols = f"columns {pose_prefix}_0..2"
-    limit = MAX_POSITION_M if reach_m is None else REACH_MARGIN * reach_m
-    what = f"{MAX_POSITION_M:g} m" if reach_m is None else f"{REACH_MARGIN:g} x the arm's reach of {reach_m:g} m"
-    r = torch.linalg.vector_norm(T[:, :3, 3], dim=-1)
-    far = torch.nonzero(~(r <= limit)).flatten()  # NaN too
+    r, far, limit, what = _checks.far_positions(T, reach_m)  # NaN too
     if far.numel():
         k = int(far[0])
         med = float(r.median())

@@ -11,7 +11,10 @@ takes, from the bag (keys ``recording.bag.*``, :class:`BagOptions`):
   NAME to the robot's joint names and put in the chain's order (the driver's order is not always
   the chain's). ``joint_prefix``: the driver's prefix (its ``tf_prefix``, e.g. ``ur_``) before each
   name; with the default ``""`` a name that ends with the robot's joint name (and no other does)
-  matches too. Other joints (a gripper's) are ignored.
+  matches too. Other joints (a gripper's) are ignored: a message that names the arm's joints and
+  others is read by name, and a message that names none of the arm's joints (a gripper's own
+  JointState on the same topic) is skipped, counted (:attr:`BagLog.skipped_joint_messages`) and
+  said in a note (:attr:`BagLog.notes`: the monitor's warning and ``summary.json`` notes).
 - the measured pose from a ``geometry_msgs/msg/PoseStamped``, ``geometry_msgs/msg/TransformStamped``
   or ``tf2_msgs/msg/TFMessage`` topic (``pose_topic``, default ``/tf``), position in m and a unit
   quaternion (REP 103); the transforms of a TFMessage are filtered by ``parent_frame`` ->
@@ -30,8 +33,10 @@ controller's tracking error, and they stand for ``RobotLog.q_cmd_rad``.
 As for a CSV log, ``recording.base_offset`` and ``recording.tcp_offset`` bring the pose to
 ur10fd's base -> tool0 frame and ``recording.gap_factor`` flags gaps; every bad input (a missing
 topic, a wrong message type, an empty topic, stamps that do not increase, a NaN, a missing joint,
-no sample within the tolerance) is one ``ValueError`` line naming the bag, the topic, the message
-and the key to set.
+no sample within the tolerance, more messages than :data:`ur10fd.io.robot_log.MAX_ROWS`, counted as
+they are read whatever ``metadata.yaml`` claims, a joint outside the arm's limits or joints whose FK
+is far from the measured pose: the rules of :mod:`ur10fd._checks`) is one ``ValueError`` line naming
+the bag, the topic, the message and the key to set.
 
 :func:`write_bag` writes what ur_robot_driver (``/joint_states``) and a tracker (a pose topic)
 would record, optionally with the joints in another order, a prefix, extra joints and a time
@@ -51,17 +56,18 @@ from typing import NamedTuple, Optional, Sequence
 import numpy as np
 import torch
 
+from ur10fd import _checks
+from ur10fd.io import robot_log as _robot_log
 from ur10fd.io.robot_log import (
     GAP_FACTOR,
-    MAX_POSITION_M,
-    MAX_ROWS,
     PERIOD_RANGE_S,
-    REACH_MARGIN,
     Gap,
     RobotLog,
     _get,
     _number,
     _pose_vector,
+    _reach,
+    check_motion,
 )
 from ur10fd.sim.dh import UR_JOINT_NAMES
 from ur10fd.sim.faults import joint_mask
@@ -110,7 +116,9 @@ class BagLog(RobotLog):
 
     ``stamp_ns`` (N,) int64: the pose stamps, exact; ``joint_stamp_ns`` (N,): the stamps of the
     joint states they took; ``dropped``: pose samples without a joint state within
-    ``tolerance_s``; ``max_offset_s``: the largest |pose stamp - joint stamp| kept."""
+    ``tolerance_s``; ``max_offset_s``: the largest |pose stamp - joint stamp| kept;
+    ``skipped_joint_messages``: JointState messages that name none of the arm's joints (a
+    gripper's), skipped; ``notes``: what the monitor says about the bag before it streams."""
 
     stamp_ns: torch.Tensor = field(default_factory=lambda: torch.zeros(0, dtype=torch.int64))
     joint_stamp_ns: torch.Tensor = field(default_factory=lambda: torch.zeros(0, dtype=torch.int64))
@@ -120,6 +128,8 @@ class BagLog(RobotLog):
     pose_topic: str = ""
     pose_type: str = ""
     tolerance_s: float = 0.0
+    skipped_joint_messages: int = 0
+    notes: list = field(default_factory=list)
 
 
 # --------------------------------------------------------------------------------------------
@@ -286,6 +296,9 @@ class _Stream:
         self.stamps = array("q")
         self.rows = array("d")
         self.n_messages = 0
+        self.index = array("q")  # the topic's message number (1-based) of each row
+        self.skipped = 0  # messages skipped (a JointState naming none of the arm's joints)
+        self.first_skipped: Optional[tuple[int, str, tuple]] = None  # (message number, why, its names)
         self.columns: Optional[list] = None  # a JointState's names used, in the chain's order (the first message's)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
@@ -294,22 +307,22 @@ class _Stream:
 
 
 def read_bag(path: str | Path, joints=None, fmt=None, reach_m: Optional[float] = None,
-             dof: Optional[int] = None) -> BagLog:
+             dof: Optional[int] = None, robot=None) -> BagLog:
     """Read a ROS 2 bag (a directory with ``metadata.yaml``, sqlite3 or mcap storage, or a single
     ``.mcap`` / ``.db3`` file) as a :class:`BagLog`.
 
     ``joints``: the robot (its ``joint_names``) or its joint names, in the chain's order (None: the
     UR names, for a 6-joint arm); ``fmt``: a :class:`ur10fd.config.monitor.RecordingConfig` (or a
     dict / None): its ``bag`` node (:func:`bag_options`), ``base_offset``, ``tcp_offset`` and
-    ``gap_factor`` are read; ``reach_m`` as in :func:`ur10fd.io.robot_log.read_log`."""
+    ``gap_factor`` are read; ``reach_m`` and ``robot`` (the arm's limits, reach and FK: the rules of
+    :func:`ur10fd.io.robot_log.check_motion`) as in :func:`ur10fd.io.robot_log.read_log`."""
     path = Path(path)
     names = _robot_names(joints, dof)
     opts = bag_options(_get(fmt, "bag", None))
     gap_factor = _number("gap_factor", _get(fmt, "gap_factor", GAP_FACTOR), 1.0, "a number > 1 (median periods)")
     B = pose_vector_to_matrix(_pose_vector("base_offset", _get(fmt, "base_offset", [0.0] * 6)))
     tool = pose_vector_to_matrix(_pose_vector("tcp_offset", _get(fmt, "tcp_offset", [0.0] * 6)))
-    if reach_m is not None:
-        _number("reach_m", reach_m, 0.0, "a reach > 0 m")
+    reach_m = _reach(robot, reach_m)
     _check_path(path)
     Reader, store = _rosbags()
     try:
@@ -327,11 +340,13 @@ def read_bag(path: str | Path, joints=None, fmt=None, reach_m: Optional[float] =
         if pose_type == TF_MESSAGE and not (opts.parent_frame and opts.child_frame):
             raise ValueError(f"{path}: topic {opts.pose_topic} is {TF_MESSAGE}: recording.bag.parent_frame and "
                              f"recording.bag.child_frame must name the transform to take (e.g. base, tool0_controller)")
+        # what the bag's index (metadata.yaml) claims refuses early; the rows are counted as read (_read)
         counts = {"joint_topic": sum(c.msgcount for c in jconns), "pose_topic": sum(c.msgcount for c in pconns)}
+        max_rows = _robot_log.MAX_ROWS
         for key, n in counts.items():
-            if n > MAX_ROWS:
-                raise ValueError(f"{path}: topic {getattr(opts, key)} has {n} messages, more than {MAX_ROWS} "
-                                 f"(ur10fd.io.robot_log.MAX_ROWS): split the bag")
+            if n > max_rows:
+                raise ValueError(f"{path}: topic {getattr(opts, key)} has {n} messages by the bag's metadata, more "
+                                 f"than {max_rows} (ur10fd.io.robot_log.MAX_ROWS): split the bag")
         joints_s, poses_s, pairs = _read(path, reader, store, jconns, pconns, names, opts, pose_type)
     finally:
         reader.close()
@@ -388,11 +403,26 @@ def read_bag(path: str | Path, joints=None, fmt=None, reach_m: Optional[float] =
     T[:, :3, :3] = quaternion_to_matrix(qv / torch.linalg.vector_norm(qv, dim=-1, keepdim=True))
     T[:, :3, 3], T[:, 3, 3] = torch.from_numpy(pv_k[:, :3].copy()), 1.0
     T = B @ T @ invert_pose(tool)
-    _check_reach(path, opts.pose_topic, T, reach_m, np.flatnonzero(keep))
+    rows = np.flatnonzero(keep)
+    _check_reach(path, opts.pose_topic, T, reach_m, rows)
+    jmsg, cols = np.frombuffer(joints_s.index, dtype=np.int64)[near[keep]], list(joints_s.columns)
+    check_motion(path, torch.from_numpy(q_k), T, robot,
+                 lambda k, j: f"topic {opts.joint_topic}, message {int(jmsg[k])}, the position of {cols[j]}",
+                 lambda k: f"pose {int(rows[k]) + 1}", f"topics {opts.joint_topic} and {opts.pose_topic}",
+                 "recording.bag.joint_topic, recording.bag.pose_topic, recording.bag.child_frame, "
+                 "recording.base_offset, recording.tcp_offset")
+    notes = []
+    if joints_s.skipped:
+        no, _, first = joints_s.first_skipped
+        notes.append(f"{joints_s.skipped} of {joints_s.n_messages} JointState messages on {opts.joint_topic} name "
+                     f"none of the arm's joints (the first, message {no}: {_short(first, 4) or 'no names'}): skipped, "
+                     f"as another device's (a gripper's) joints")
+        log.warning("%s: %s", path, notes[-1])
     return BagLog(str(path), t_s, torch.from_numpy(q_k.copy()), T, list(joints_s.columns), "bag", gaps, period, "ns",
                   stamp_ns=torch.from_numpy(pt_k.copy()), joint_stamp_ns=torch.from_numpy(jt_k.copy()),
                   dropped=dropped, max_offset_s=float(off[keep].max()) / 1e9, joint_topic=opts.joint_topic,
-                  pose_topic=opts.pose_topic, pose_type=pose_type, tolerance_s=opts.tolerance_s)
+                  pose_topic=opts.pose_topic, pose_type=pose_type, tolerance_s=opts.tolerance_s,
+                  skipped_joint_messages=joints_s.skipped, notes=notes)
 
 
 def _read(path: Path, reader, store, jconns, pconns, names, opts: BagOptions, pose_type: str):
@@ -401,6 +431,7 @@ def _read(path: Path, reader, store, jconns, pconns, names, opts: BagOptions, po
     index_of: dict = {}  # JointState names -> their indices in the chain's order
     pairs: set = set()
     jids = {c.id for c in jconns}
+    max_rows = _robot_log.MAX_ROWS  # counted as read: a bag's metadata.yaml may under-claim
     it = reader.messages(connections=jconns + pconns)
     while True:
         try:
@@ -411,6 +442,8 @@ def _read(path: Path, reader, store, jconns, pconns, names, opts: BagOptions, po
             raise ValueError(f"{path}: cannot read the bag: {_one_line(e)}") from None
         s = joints_s if conn.id in jids else poses_s
         s.n_messages += 1
+        if s.n_messages > max_rows:
+            _too_many(path, s, max_rows, jconns if s is joints_s else pconns)
         try:
             msg = store.deserialize_cdr(raw, conn.msgtype)
         except Exception as e:
@@ -418,19 +451,29 @@ def _read(path: Path, reader, store, jconns, pconns, names, opts: BagOptions, po
                              f"{conn.msgtype}: {_one_line(e)}") from None
         if s is joints_s:
             key = tuple(msg.name)
-            idx = index_of.get(key)
-            if idx is None:
+            idx = index_of.get(key, False)
+            if idx is False:
                 try:
-                    idx = index_of[key] = match_joints(key, names, opts.joint_prefix)
+                    idx = match_joints(key, names, opts.joint_prefix)
                 except ValueError as e:
-                    raise ValueError(f"{path}: topic {s.topic}, message {s.n_messages}: {e}") from None
-                if joints_s.columns is None:
-                    joints_s.columns = [key[i] for i in idx]
+                    if _names_arm_joint(key, names, opts.joint_prefix):
+                        raise ValueError(f"{path}: topic {s.topic}, message {s.n_messages}: {e}") from None
+                    idx = None  # none of the arm's joints: another device's (a gripper's) JointState
+                    if s.first_skipped is None:
+                        s.first_skipped = (s.n_messages, str(e), key)
+                if len(index_of) < 1000:
+                    index_of[key] = idx
+            if idx is None:
+                s.skipped += 1
+                continue
+            if joints_s.columns is None:
+                joints_s.columns = [key[i] for i in idx]
             pos = msg.position
             if len(pos) != len(key):
                 raise ValueError(f"{path}: topic {s.topic}, message {s.n_messages}: {len(pos)} position(s) for "
                                  f"{len(key)} joint name(s); a JointState has one position per name")
             s.stamps.append(_stamp(msg.header))
+            s.index.append(s.n_messages)
             s.rows.frombytes(np.asarray(pos, dtype=np.float64)[idx].tobytes())
         elif pose_type == TF_MESSAGE:
             for tr in msg.transforms:
@@ -439,6 +482,8 @@ def _read(path: Path, reader, store, jconns, pconns, names, opts: BagOptions, po
                     _pose_row(s, tr.header, tr.transform.translation, tr.transform.rotation)
                 elif len(pairs) < 1000:
                     pairs.add((parent, child))
+            if len(s.stamps) > max_rows:  # a TFMessage may hold several transforms of the frames
+                _too_many(path, s, max_rows, pconns)
         else:
             if pose_type == POSE_STAMPED:
                 frames = ((msg.header.frame_id, opts.parent_frame, "parent_frame"),)
@@ -455,7 +500,24 @@ def _read(path: Path, reader, store, jconns, pconns, names, opts: BagOptions, po
                                      f"(and recording.base_offset / tcp_offset to bring it to the robot's base / "
                                      f"tool0), or '' for any frame")
             _pose_row(s, msg.header, p, o)
+    if not len(joints_s.stamps) and joints_s.first_skipped is not None:  # no message named the arm's joints
+        no, why, _ = joints_s.first_skipped
+        raise ValueError(f"{path}: topic {joints_s.topic}, message {no}: {why}")
     return joints_s, poses_s, pairs
+
+
+def _too_many(path: Path, s: _Stream, max_rows: int, conns) -> None:
+    claimed = sum(c.msgcount for c in conns)
+    what = "messages" if s.n_messages > max_rows else "samples"
+    raise ValueError(f"{path}: topic {s.topic}, message {s.n_messages}: more than {max_rows} {what} "
+                     f"(ur10fd.io.robot_log.MAX_ROWS; the bag's metadata counts {claimed} messages): split the bag")
+
+
+def _names_arm_joint(names: Sequence[str], robot_names: Sequence[str], prefix: str) -> bool:
+    """Whether a JointState's ``names`` hold any of the arm's joints by :func:`match_joints`' rule
+    (``prefix + name``; with ``prefix=""`` also a name that ends with it)."""
+    want = {prefix + r for r in robot_names}
+    return any(n in want or (not prefix and any(n.endswith(r) for r in robot_names)) for n in names)
 
 
 def _pose_row(s: _Stream, header, p, o) -> None:
@@ -473,10 +535,17 @@ def _checked(path: Path, s: _Stream, what: str) -> tuple[np.ndarray, np.ndarray]
     if not len(t):
         return t, v  # a /tf without the frames: refused by the caller, naming the frames there are
     unit = "message" if what == "joint" else "pose"
+    # a row's number: the topic's message for the joints (skipped messages counted), the pose's for the poses
+    index = np.frombuffer(s.index, dtype=np.int64) if what == "joint" else None
+    of = s.n_messages if what == "joint" else len(t)
+
+    def no(k: int) -> int:
+        return int(index[k]) if index is not None else k + 1
+
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
         k = int(back[0]) + 1
-        raise ValueError(f"{path}: topic {s.topic}, {unit} {k + 1} of {len(t)}: header stamp {_ns(t[k])} does not "
+        raise ValueError(f"{path}: topic {s.topic}, {unit} {no(k)} of {of}: header stamp {_ns(t[k])} does not "
                          f"increase (the previous one: {_ns(t[k - 1])}); the stamps must increase strictly")
     bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
     if bad.size:
@@ -487,7 +556,7 @@ def _checked(path: Path, s: _Stream, what: str) -> tuple[np.ndarray, np.ndarray]
         else:
             field_ = ("position.x", "position.y", "position.z", "orientation.x", "orientation.y", "orientation.z",
                       "orientation.w")[col]
-        raise ValueError(f"{path}: topic {s.topic}, {unit} {k + 1} of {len(t)}: {field_} is {float(v[k, col])!r}, not a "
+        raise ValueError(f"{path}: topic {s.topic}, {unit} {no(k)} of {of}: {field_} is {float(v[k, col])!r}, not a "
                          f"finite number")
     return t, v
 
@@ -498,10 +567,7 @@ def _ns(ns) -> str:
 
 
 def _check_reach(path: Path, topic: str, T: torch.Tensor, reach_m: Optional[float], rows: np.ndarray) -> None:
-    limit = MAX_POSITION_M if reach_m is None else REACH_MARGIN * reach_m
-    what = f"{MAX_POSITION_M:g} m" if reach_m is None else f"{REACH_MARGIN:g} x the arm's reach of {reach_m:g} m"
-    r = torch.linalg.vector_norm(T[:, :3, 3], dim=-1)
-    far = torch.nonzero(~(r <= limit)).flatten()
+    r, far, limit, what = _checks.far_positions(T, reach_m)  # the rule of diagnose() and the CSV logs
     if far.numel():
         k = int(far[0])
         med = float(r.median())

@@ -32,18 +32,35 @@ CLASS_KEYS = ("smoothing", "alpha", "n", "enter", "exit")
 
 
 def build_source(cfg, sc: Scenario):
-    """A :class:`ScenarioSource` of the scenario, or a :class:`PoseLogSource` if ``log`` is set.
+    """A :class:`ScenarioSource` of the scenario, or a :class:`PoseLogSource` if ``log`` is set
+    (read with the arm's limits, reach and FK: the plausibility rules of :mod:`ur10fd._checks`; a
+    labelled log's ``onset_s`` checked against the log's own time span, :func:`check_log_onset`).
     Returns (source, onset_s, sample_hz)."""
     robot = sc.robot
     if cfg.log:
         from ur10fd.io.robot_log import read_log
 
-        rec = read_log(cfg.log, cfg.recording, dof=robot.dof, joint_names=robot.joint_names)
+        rec = read_log(cfg.log, cfg.recording, dof=robot.dof, joint_names=robot.joint_names, robot=robot)
         truth = _joints(cfg.joint) if cfg.recording.labelled else None
+        if truth is not None:
+            check_log_onset(cfg.onset_s, rec, truth)
         src = PoseLogSource(rec, robot, truth, cfg.onset_s)
         hz = 1.0 / rec.period_s  # the median period: a gap does not drag the rate down
         return src, (cfg.onset_s if cfg.recording.labelled else None), hz
     return ScenarioSource(sc.plant(), sc.trajectory, sc.sample_hz, _joints(cfg.joint)), cfg.onset_s, sc.sample_hz
+
+
+def check_log_onset(onset_s: float, rec, truth) -> None:
+    """A labelled log's fault onset (s from its first sample, as :class:`PoseLogSource` times it)
+    must lie within the log's own time span, not the simulated scenario's: one line otherwise."""
+    mask = truth if isinstance(truth, list) else [truth]
+    if not any(j != 0 for j in mask):  # a healthy log: no onset to place
+        return
+    span = float(rec.t_s[-1] - rec.t_s[0])
+    if not float(onset_s) <= span:
+        raise ValueError(f"onset_s={onset_s:g} is not allowed with recording.labelled=true: the fault must start "
+                         f"within the log {rec.path}, 0 <= onset_s <= {span:.6g} s (its time span from its first "
+                         f"sample)")
 
 
 def _joints(joint):
@@ -76,7 +93,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
         torch.set_num_threads(cfg.threads)
     from ur10fd.jobs.evaluation import build_baseline, check_servable, is_baseline, override_keys
 
-    sc = build_scenario(cfg)
+    sc = build_scenario(cfg, own_motion=not cfg.log)  # with a log, the onset is checked against the log's span
     robot = sc.robot
     if is_baseline(cfg.checkpoint) and cfg.log:
         raise ValueError(f"checkpoint={cfg.checkpoint} with log= is not allowed: a baseline must be told the noise and "
@@ -103,6 +120,8 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     notes = log_notes(cfg) if cfg.log else []
     for note in notes:  # what this kind of log can and cannot show, said before the stream
         log.warning("%s", note)
+    if cfg.log:  # the reader's own notes (a bag's skipped messages), warned by the reader as it read
+        notes += list(getattr(source.log, "notes", ()))
     if streamed and diagnoser.sequence and cfg.log:
         _check_rate(cfg, diagnoser, hz)
     params = DecisionParams.from_config(cfg.decision)
