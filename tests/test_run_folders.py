@@ -60,7 +60,7 @@ def test_two_jobs_started_together_land_in_two_folders(tmp_path):
              for _ in range(2)]
     outs = [p.communicate(timeout=240) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
-    folders = sorted(p.parent for p in (tmp_path / "outputs").glob("*/*/metrics.json"))
+    folders = sorted(p.parent for p in (tmp_path / "outputs" / "train").glob("*/*/metrics.json"))
     assert len(folders) == 2 and folders[0] != folders[1]
     for f in folders:
         m = json.loads((f / "metrics.json").read_text())
@@ -68,7 +68,7 @@ def test_two_jobs_started_together_land_in_two_folders(tmp_path):
         assert {"best.pt", "last.pt"} <= {p.name for p in (f / "checkpoints").iterdir()}
         assert (f / ".hydra" / "config.yaml").is_file()
     assert {o[0].strip().splitlines()[-1].rsplit("-> ", 1)[1] for o in outs} == {str(f) for f in folders}
-    # sub-second time and a random suffix: outputs/<date>/<HH-MM-SS-micro>-<6 hex>
+    # sub-second time and a random suffix: outputs/train/<date>/<HH-MM-SS-micro>-<6 hex>
     for f in folders:
         hh, mm, ss, micro, uid = f.name.split("-")
         assert len(micro) == 6 and len(uid) == 6 and int(uid, 16) >= 0

@@ -460,3 +460,46 @@ def test_summary_of_evaluations_says_what_was_scored(tmp_path):
     rows = sweep.write_summary(tmp_path)
     assert [r["job"] for r in rows] == ["seed=1", "seed=3"] and {r["split"] for r in rows} == {"evaluated"}
     assert (tmp_path / "summary.md").read_text().startswith("| overrides | status | evaluated accuracy % |")
+
+
+# ---- one output tree per entry point; --help (issue 21 items 5, 9) ------------------------------
+def test_each_entry_point_writes_below_its_own_folder(tmp_path, monkeypatch):
+    """A run without hydra.run.dir lands in outputs/train/<date>/<time>-<id>, and the help of
+    every entry point shares the template whose folders name the entry point."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = train_main(TINY)
+    assert code == 0, err[-2000:]
+    (metrics,) = (tmp_path / "outputs").glob("*/*/*/metrics.json")
+    assert metrics.relative_to(tmp_path / "outputs").parts[0] == "train"
+    assert out.strip().splitlines()[-1].endswith(str(metrics.parent))
+    hydra_conf = OmegaConf.load(conf_dir() / "hydra" / "default.yaml")
+    for key in ("run", "sweep"):
+        assert hydra_conf[key]._get_node("dir")._value().split("/")[1] == "${hydra.job.name}"
+
+
+def test_help_lists_the_options_a_user_picks_not_the_schemas():
+    groups = dict(line.split(": ", 1) for line in entry.config_groups_help().splitlines())
+    assert {"fault", "features", "model", "robot", "experiment"} <= set(groups) and "hydra" not in groups
+    for group, options in groups.items():
+        names = options.split(", ")
+        assert names and not [n for n in names if n.endswith("_schema")], group
+        on_disk = {f.stem for f in (conf_dir() / group).glob("*.yaml") if not f.stem.endswith("_schema")}
+        assert set(names) == on_disk, group
+    assert "offset" in groups["fault"].split(", ") and "ur10e" in groups["robot"].split(", ")
+
+
+def test_help_runs_without_the_checks_of_a_job(capsys):
+    """--help prints the groups and exits 0, even for an entry point whose checkpoint= is required."""
+    import ur10fd.monitor
+
+    argv = sys.argv
+    sys.argv = ["ur10fd.monitor", "--help"]
+    try:
+        with pytest.raises(SystemExit) as e:
+            ur10fd.monitor.main()
+    finally:
+        sys.argv = argv
+        GlobalHydra.instance().clear()
+    out = capsys.readouterr().out
+    assert e.value.code in (0, None) and "== Configuration groups ==" in out
+    assert "fault: " in out and "_schema" not in out.split("== Config ==")[0]

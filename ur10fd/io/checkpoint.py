@@ -117,9 +117,11 @@ def save_atomic(obj: Any, path: Path) -> None:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename in (None, tmp):  # e.g. ENOSPC: name the checkpoint
+            exc.filename = str(path)
         raise
     try:  # make the rename itself durable
         dfd = os.open(path.parent, os.O_RDONLY)
@@ -783,7 +785,31 @@ def resolve_checkpoint(name_or_path: str | Path, key: str = "checkpoint") -> Pat
     if not path.is_file():
         raise ValueError(f"{key}={str(name_or_path)!r} is not allowed: must be a shipped model "
                          f"({', '.join(sorted(SHIPPED_MODELS))}) or an existing .pt checkpoint or exported-network .json file")
+    _refuse_deployment_file(path, key)
     return path
+
+
+def _refuse_deployment_file(path: Path, key: str) -> None:
+    """A file of ``python -m ur10fd.export`` (the TorchScript or ONNX diagnoser, its ``export.json``)
+    given where a checkpoint is expected: refused in one line naming the checkpoint it came from
+    (``export.json``'s ``source``); the files are for deployment, loaded with
+    :func:`ur10fd.io.export.load_torchscript` / ``onnx_session``, which check their SHA-256."""
+    from ur10fd.io.export import ONNX_NAME, TORCHSCRIPT_NAME
+
+    if path.suffix != ".onnx" and not path.name.endswith(".torchscript.pt") and path.name != "export.json":
+        return
+    record = path if path.name == "export.json" else path.parent / "export.json"
+    try:
+        meta = json.loads(record.read_text())
+        source = meta.get("source") if isinstance(meta, dict) and {"torchscript", "onnx"} <= set(meta) else None
+    except (OSError, ValueError):
+        source = None
+    if path.name == "export.json" and source is None:
+        return  # not ur10fd's export record: read as an exported-network JSON (and refused there if it is not one)
+    came = f" (exported from {source})" if isinstance(source, str) and source else ""
+    raise ValueError(f"{key}={str(path)!r} is not allowed: it is a deployment file of python -m ur10fd.export "
+                     f"({TORCHSCRIPT_NAME}, {ONNX_NAME}, export.json){came}; give the .pt checkpoint (or shipped "
+                     "model) it was exported from")
 
 
 def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:

@@ -6,8 +6,14 @@ to compute those features: the files take the features, not the poses.)
 
 - ``diagnoser.torchscript.pt``: ``torch.jit.load(path)(features) -> (logits, posteriors)``;
 - ``diagnoser.onnx``: input ``features``, outputs ``logits``, ``posteriors``, dynamic batch;
-- ``export.json``: feature and class names, dtypes, the source checkpoint, and the largest
-  difference of each file's outputs from the checkpoint's on the scenario's data set.
+- ``export.json``: feature and class names, dtypes, the source checkpoint, each file's SHA-256
+  (``sha256``: ``torchscript``, ``onnx``), and the largest difference of each file's outputs from
+  the checkpoint's on the scenario's data set.
+
+The project loads the files with :func:`load_torchscript` and :func:`onnx_session`, which check
+the file against the SHA-256 the ``export.json`` beside it records (or one given) and refuse a
+file that differs in one line naming it and both digests. The TorchScript module's parameters do
+not require grad: its outputs convert with ``.numpy()`` outside ``torch.no_grad()``.
 
 The graph is the checkpoint's own computation (:meth:`ur10fd.io.checkpoint.Diagnoser.logits`): scale
 in float64 with the training values, ``(f - offset) / scale`` (min-max: ``xmin`` and the span,
@@ -17,6 +23,9 @@ to the network's dtype, network, softmax.
 
 from __future__ import annotations
 
+import copy
+import hashlib
+import io
 import json
 import warnings
 from pathlib import Path
@@ -26,6 +35,7 @@ import torch
 from torch import nn
 
 from ur10fd.io.checkpoint import Diagnoser
+from ur10fd.io.jsonio import write_json
 from ur10fd.learn.normalisation import MinMaxScaler, ZScoreScaler
 
 TORCHSCRIPT_NAME = "diagnoser.torchscript.pt"
@@ -86,7 +96,7 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
     ``check_features`` (raw features (M, F); None: not checked); returns the content of
     ``export.json``."""
     out_dir = Path(out_dir)
-    module = DeployedDiagnoser(diagnoser).eval()
+    module = inference_module(diagnoser)
     F = module.offset.shape[0]
     example = torch.zeros(2, F, dtype=torch.float64)
     check_diagnoser(diagnoser, module, example)
@@ -111,13 +121,99 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
         "feature_names": list(diagnoser.scaler.feature_names) or None, "class_names": diagnoser.class_names,
         "input": {"name": "features", "shape": ["batch", F], "dtype": "float64", "units": "feature units (raw)"},
         "outputs": {"logits": str(module.dtype).replace("torch.", ""), "posteriors": str(module.dtype).replace("torch.", "")},
-        "torchscript": str(ts_path), "onnx": str(onnx_path), "opset": int(opset),
+        "torchscript": str(ts_path), "onnx": str(onnx_path),
+        "sha256": {"torchscript": file_sha256(ts_path), "onnx": file_sha256(onnx_path)}, "opset": int(opset),
         "scaler": _scaler_info(diagnoser.scaler),
     }
     if check_features is not None:
-        info["check"] = verify(diagnoser, ts_path, onnx_path, check_features)
-    (out_dir / "export.json").write_text(json.dumps(info, indent=2))
+        info["check"] = verify(diagnoser, ts_path, onnx_path, check_features, sha256=info["sha256"])
+    write_json(out_dir / "export.json", info)
     return info
+
+
+def inference_module(diagnoser: Diagnoser) -> DeployedDiagnoser:
+    """The :class:`DeployedDiagnoser` that is exported: in eval mode, on a copy of the network whose
+    parameters do not require grad (the files' outputs then need no ``torch.no_grad()``; the
+    diagnoser's own model is left as it was)."""
+    module = DeployedDiagnoser(diagnoser)
+    module.model = copy.deepcopy(diagnoser.model)
+    return module.eval().requires_grad_(False)
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _role(path: Path) -> str:
+    return "onnx" if path.suffix == ".onnx" else "torchscript"
+
+
+def expected_sha256(path: str | Path, export_json: Optional[str | Path] = None) -> tuple[str, str]:
+    """(the SHA-256 the export's ``export.json`` records for the exported file ``path``, where it is
+    recorded); ``export_json`` defaults to the one beside the file. A one-line ``ValueError`` if
+    there is none or it records no digest (an export of an older ur10fd)."""
+    path = Path(path)
+    meta_path = Path(export_json) if export_json is not None else path.parent / "export.json"
+    if not meta_path.is_file():
+        raise ValueError(f"{path}: no export.json beside it records its SHA-256, so it cannot be checked: give "
+                         "sha256= (or export_json=), or export it again (python -m ur10fd.export)")
+    try:
+        meta = json.loads(meta_path.read_text())
+        digest = meta["sha256"][_role(path)] if isinstance(meta, dict) and "sha256" in meta else None
+    except (OSError, ValueError, TypeError, KeyError) as exc:
+        raise ValueError(f"{meta_path}: cannot be read as an export.json ({type(exc).__name__}): export "
+                         f"{path.name} again") from None
+    if not isinstance(digest, str):
+        raise ValueError(f"{meta_path} records no SHA-256 for {path.name} (an export of an older ur10fd): export it "
+                         "again (python -m ur10fd.export)")
+    return digest.lower(), str(meta_path)
+
+
+def checked_bytes(path: str | Path, sha256: Optional[str] = None, export_json: Optional[str | Path] = None) -> bytes:
+    """The bytes of the exported file ``path`` once their SHA-256 is the one expected (``sha256``,
+    else :func:`expected_sha256`); a file that differs is refused in one line naming it, the
+    expected and the found digest. The bytes checked are the bytes loaded (read once)."""
+    path = Path(path)
+    if sha256 is not None:
+        expected, where = str(sha256).lower(), "given as sha256="
+    else:
+        expected, meta_path = expected_sha256(path, export_json)
+        where = f"recorded in {meta_path}"
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the exported file ({exc.strerror or type(exc).__name__})") from None
+    found = hashlib.sha256(data).hexdigest()
+    if found != expected:
+        raise ValueError(f"{path}: SHA-256 {found} does not match {expected} ({where}): the file changed after it "
+                         "was exported; export it again")
+    return data
+
+
+def load_torchscript(path: str | Path, sha256: Optional[str] = None, export_json: Optional[str | Path] = None):
+    """The exported TorchScript diagnoser (``features -> (logits, posteriors)``), its SHA-256
+    checked first (:func:`checked_bytes`)."""
+    data = checked_bytes(path, sha256, export_json)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # torch 2.13 deprecates TorchScript; it still works
+        return torch.jit.load(io.BytesIO(data))
+
+
+def onnx_session(path: str | Path, sha256: Optional[str] = None, export_json: Optional[str | Path] = None,
+                 providers: tuple[str, ...] = ("CPUExecutionProvider",)):
+    """An ONNX Runtime session of the exported ONNX diagnoser (input ``features``, outputs
+    ``logits``, ``posteriors``), its SHA-256 checked first (:func:`checked_bytes`)."""
+    data = checked_bytes(path, sha256, export_json)
+    try:
+        import onnxruntime as ort
+    except ImportError:
+        raise ValueError("running the ONNX file needs onnxruntime (pip install onnxruntime)") from None
+    return ort.InferenceSession(data, providers=list(providers))
 
 
 def _scaler_info(sc) -> dict:
@@ -149,11 +245,14 @@ def check_diagnoser(diagnoser: Diagnoser, module: DeployedDiagnoser, example: to
                              "refusing to export a broken model")
 
 
-def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor) -> dict:
+def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor,
+           sha256: Optional[dict] = None) -> dict:
     """Largest differences of the exported files' outputs from the checkpoint's, on the raw
     features ``X`` (M, F); raises if one exceeds 1e-12 (float64 network) or 1e-5 (float32), relative
     to the size of the logits (a trained net's logits reach tens; float32 keeps ~7 digits). A NaN
-    or infinite output, the checkpoint's or a file's, is a failure (:func:`max_diff`: ``inf``)."""
+    or infinite output, the checkpoint's or a file's, is a failure (:func:`max_diff`: ``inf``).
+    ``sha256`` (``{"torchscript": ..., "onnx": ...}``, as :func:`write_export` records them): each
+    file is checked against its digest before it is run (:func:`checked_bytes`)."""
     ref_logits = diagnoser.logits(X)
     bad = torch.nonzero(~torch.isfinite(ref_logits).all(dim=-1)).flatten()
     if bad.numel():
@@ -162,9 +261,12 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor
     ref_post = torch.softmax(ref_logits, -1)
     dtype = ref_logits.dtype
     tol = (1e-12 if dtype == torch.float64 else 1e-5) * max(1.0, float(ref_logits.abs().max()))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        ts = torch.jit.load(str(ts_path))
+    if sha256 is not None:
+        ts = load_torchscript(ts_path, sha256=sha256["torchscript"])
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            ts = torch.jit.load(str(ts_path))
     with torch.no_grad():
         l_ts, p_ts = ts(X)
     out = {"n_samples": int(X.shape[0]), "tolerance": tol,
@@ -174,7 +276,10 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor
     except ImportError:
         out["onnx"] = "not checked: onnxruntime is not installed"
     else:
-        sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
+        if sha256 is not None:
+            sess = onnx_session(onnx_path, sha256=sha256["onnx"])
+        else:
+            sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
         l_ox, p_ox = sess.run(["logits", "posteriors"], {"features": X.numpy()})
         out["onnx_logits"] = max_diff(torch.from_numpy(l_ox), ref_logits)
         out["onnx_posteriors"] = max_diff(torch.from_numpy(p_ox), ref_post)

@@ -50,7 +50,9 @@ def roc_figure(fpr: Sequence, tpr: Sequence, names: Sequence[str], aucs: Optiona
     return fig
 
 
-def curves_figure(history: Sequence[dict]):
+def curves_figure(history: Sequence[dict], best_epoch: Optional[int] = None, kept: str = "best epoch"):
+    """Training and validation loss, validation accuracy, per epoch; ``best_epoch``: the epoch
+    whose weights the run kept, marked on both panels (a dashed line labelled ``kept``)."""
     epochs = [h["epoch"] for h in history]
     fig, (a1, a2) = _plt().subplots(1, 2, figsize=(9, 3.5))
     a1.plot(epochs, [h["train_loss"] for h in history], label="train")
@@ -58,17 +60,25 @@ def curves_figure(history: Sequence[dict]):
     a1.set_xlabel("epoch")
     a1.set_ylabel("cross-entropy")
     a1.set_yscale("log")
-    a1.legend()
     a2.plot(epochs, [100 * h["val_accuracy"] for h in history], label="validation")
     a2.set_xlabel("epoch")
     a2.set_ylabel("accuracy (%)")
-    a2.legend()
+    mark_epoch(fig, best_epoch, kept)
     fig.tight_layout()
     return fig
 
 
 #: The resolution of every saved figure (and of its TensorBoard image).
 DPI = 110
+
+
+def mark_epoch(fig, epoch: Optional[int], label: str = "best epoch") -> None:
+    """A dashed vertical line at ``epoch`` on each of the figure's first two panels (their legends
+    redrawn); nothing for None."""
+    for ax in fig.axes[:2]:
+        if epoch is not None:
+            ax.axvline(epoch, color="0.4", ls="--", lw=1.0, label=f"{label} ({epoch})")
+        ax.legend()
 
 
 def png_bytes(fig) -> tuple[bytes, tuple[int, int]]:
@@ -87,9 +97,16 @@ def png_bytes(fig) -> tuple[bytes, tuple[int, int]]:
 
 
 def save(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(png_bytes(fig)[0])
-    _plt().close(fig)
+    """The figure as a PNG at ``path``, written atomically (a full disk leaves no partial figure
+    and no temporary file: :func:`ur10fd.io.jsonio.write_atomic`); the figure is closed either way."""
+    from ur10fd.io.jsonio import write_atomic
+
+    try:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, png_bytes(fig)[0])
+    finally:
+        _plt().close(fig)
 
 
 def __getattr__(name: str):

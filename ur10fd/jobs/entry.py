@@ -2,8 +2,8 @@
 record in a sweep, SIGTERM / SIGINT, and the closing line.
 
 Run folders
-    The default folders are unique: ``outputs/<date>/<HH-MM-SS-microseconds>-<6 hex>`` for a run,
-    ``multirun/<date>/<same>/<override_dirname>`` for the jobs of a sweep (``${ur10fd_uid:}`` is
+    The default folders are unique: ``outputs/<entry point>/<date>/<HH-MM-SS-microseconds>-<6 hex>`` for a run,
+    ``multirun/<entry point>/<date>/<same>/<override_dirname>`` for the jobs of a sweep (``${ur10fd_uid:}`` is
     the random suffix, resolved once per run or sweep, registered when this module is imported).
     A job never writes into a folder that holds an earlier run. "An earlier run" is any of
     :data:`RESULTS` (``metrics.json``, ``summary.json``, ``export.json``, ``error.json``,
@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import errno
 import functools
 import hashlib
 import json
@@ -84,6 +85,23 @@ LOCK, SWEEP_LOCK = ".ur10fd.lock", ".ur10fd-sweep.lock"
 # The random part of the default folder names: cached per config like ${now:}, so a run (or a
 # whole sweep, whose jobs copy the cache) resolves it once.
 OmegaConf.register_new_resolver("ur10fd_uid", lambda: secrets.token_hex(3), use_cache=True, replace=True)
+
+
+def config_groups_help() -> str:
+    """``--help``'s list of config groups: each folder of ``conf/`` (not ``hydra/``) with its
+    options, one line each, without the typed ``*_schema`` nodes the options build on."""
+    from ur10fd.resources import conf_dir
+
+    root = conf_dir()
+    lines = []
+    for group in sorted(p for p in root.iterdir() if p.is_dir() and p.name != "hydra"):
+        options = sorted(f.stem for f in group.glob("*.yaml") if not f.stem.endswith("_schema"))
+        if options:
+            lines.append(f"{group.name}: {', '.join(options)}")
+    return "\n".join(lines)
+
+
+OmegaConf.register_new_resolver("ur10fd_groups", config_groups_help, replace=True)
 
 #: The longest file-name component most file systems take, bytes.
 NAME_MAX = 255
@@ -478,10 +496,10 @@ class RunFolders(Callback):
                 resume = [str(config.resume)]
             dest = claim_folder(folder, prog, kind, _flag(config, "overwrite"), sweep=sweep, resume=resume)
         except FolderRefused as exc:
-            print(f"{prog}: error: {exc}", file=sys.stderr)
+            print(f"{prog}: error: {cut_line(exc, PASTE_MAX, None)}", file=sys.stderr)
             sys.exit(2)
         except OSError as exc:
-            print(f"{prog}: error: cannot use the run folder: {exc}", file=sys.stderr)
+            print(f"{prog}: error: {cut_line(f'cannot use the run folder: {exc}', PASTE_MAX, None)}", file=sys.stderr)
             sys.exit(2)
         if dest is None:
             return
@@ -636,12 +654,13 @@ def claim(prog: str) -> Optional[tuple[Path, list, bool]]:
     try:
         _claim_job_folder(out_dir, prog, kind, overrides, multirun, hc)
     except (FolderRefused, OSError) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {cut_line(exc, PASTE_MAX, None)}", file=sys.stderr)
         if not multirun:
             sys.exit(2)
         _release(out_dir)  # a lock this job took before the refusal: the folder (another job's) keeps none
         _refused(exc, out_dir, overrides, hc)
         return None
+    _quiet_full_disk_logs()
     return out_dir, overrides, multirun
 
 
@@ -650,7 +669,7 @@ def _refused(exc: BaseException, out_dir: Path, overrides: list, hc) -> None:
     folder is its own (:func:`sweep_subdir`'s ``.same-as-job<N>``), else
     ``<sweep>/refused/job<num>.json`` (the folder holds another job's run, which stays as it
     was). :func:`ur10fd.jobs.sweep.collect` lists both."""
-    line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    line = cut_line(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, PASTE_MAX, None)
     log.error("job refused: %s", line)
     record = {"status": "refused", "error": line, "overrides": overrides, "job": int(hc.job.num),
               "folder": str(_abs(out_dir))}
@@ -727,6 +746,10 @@ def _run(prog, work, closing, out_dir: Path, overrides: list, multirun: bool, st
     except Exception as exc:  # noqa: BLE001 - the job boundary: record it, keep the sweep alive
         failed(prog, exc, out_dir, overrides, multirun)
         if not multirun:
+            if disk_full(exc):
+                sys.exit(1)  # said in one line: not the program's fault, no traceback
+            if not isinstance(exc, ValueError) and len(str(exc)) > RECORD_MAX // 2:
+                sys.exit(1)  # a traceback would repeat a message of any size: error.json keeps it (bounded)
             if not isinstance(exc, ValueError):
                 raise  # not a user error: show the traceback
             sys.exit(2)
@@ -738,15 +761,119 @@ def _run(prog, work, closing, out_dir: Path, overrides: list, multirun: bool, st
     return result
 
 
+# ---- bounded error lines; a full disk -------------------------------------------------------------
+#: the longest one-line error the entry points print (characters, before the note of what was cut)
+LINE_MAX = 400
+#: the longest line of a refused command line or folder (characters): long enough for the two paths
+#: of a hint (resume=..., a folder) whole, so a hint made of the user's own paths still pastes
+PASTE_MAX = 2 * 4096 + LINE_MAX
+#: error.json's budget for the texts of an error (characters): the message and the traceback get half each
+RECORD_MAX = 64 * 1024
+
+
+def cut_line(text, limit: int = LINE_MAX, full: Optional[str] = "error.json") -> str:
+    """``text`` as printed: whole up to ``limit`` characters, else its first ``limit`` and
+    ``... (N characters cut; the full text in <full>)`` (``full=None``: where nothing keeps it)."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    where = f"; the full text in {full}" if full else ""
+    return f"{text[:limit]}... ({len(text) - limit} characters cut{where})"
+
+
+def _bounded(text: str, limit: int) -> str:
+    """``text`` for error.json: whole up to ``limit`` characters, else its head and tail around
+    ``... (N characters cut) ...``."""
+    if len(text) <= limit:
+        return text
+    half = limit // 2
+    return f"{text[:half]}\n... ({len(text) - 2 * half} characters cut) ...\n{text[-half:]}"
+
+
+#: the errors of a write the disk had no room for
+DISK_FULL = {errno.ENOSPC: "no space left on device", errno.EDQUOT: "disk quota exceeded"}
+
+
+def disk_full(exc: Optional[BaseException]) -> bool:
+    """Whether ``exc`` is an ``OSError`` ENOSPC or EDQUOT (a full disk, a spent quota)."""
+    return isinstance(exc, OSError) and exc.errno in DISK_FULL
+
+
+def _disk_full_line(prog: str, exc: OSError, out_dir: Path) -> str:
+    """The one line of a job the disk stopped: the file it was writing (``exc.filename``; else the
+    folder) and the resume point ``exc.resume`` (set by the training job) if there is one."""
+    where = exc.filename if exc.filename else f"into {_abs(out_dir)}"
+    resume = getattr(exc, "resume", None)
+    last = Path(out_dir) / "checkpoints" / "last.pt"
+    if resume is None and prog.endswith(".train") and last.is_file():  # e.g. a batched group's member
+        resume = _abs(last)  # written whole or not at all (ur10fd.io.checkpoint.save_atomic)
+    if resume is not None:
+        then = f"resume with {override_arg('resume', resume)}"
+    else:
+        then = "run again (nothing to resume)" if prog.endswith(".train") else "run again"
+    return f"{DISK_FULL[exc.errno]} writing {where}: free space and {then}"
+
+
+def _handle_log_error(default, record) -> None:
+    if disk_full(sys.exc_info()[1]):
+        return  # a log file on a full disk: the record is lost; the job ends in its one line
+    default(record)
+
+
+def _quiet_full_disk_logs() -> None:
+    """The job's log files (Hydra's ``<job>.log``) drop a record the disk has no room for instead
+    of printing a ``--- Logging error ---`` traceback for each one; other logging errors as ever."""
+    for h in logging.getLogger().handlers:
+        if isinstance(h, logging.FileHandler) and not getattr(h, "_ur10fd_quiet", False):
+            h.handleError = functools.partial(_handle_log_error, h.handleError)
+            h._ur10fd_quiet = True
+
+
+def _record(out_dir: Path, record: dict) -> bool:
+    """``error.json``, best effort: a folder or disk that cannot take it is logged, never raised
+    (the job's one line is its record then); returns whether it was written."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_json(out_dir / "error.json", record)
+        return True
+    except Exception as err:  # noqa: BLE001 - the failure handler never fails
+        with contextlib.suppress(Exception):
+            log.error("cannot write %s: %s", out_dir / "error.json", cut_line(err, full=None))
+        return False
+
+
 def failed(prog: str, exc: BaseException, out_dir: Path, overrides: list, multirun: bool = True) -> str:
-    """``error.json`` (with the traceback) and the one line of a failed job; returns the line."""
-    one_line = f"{type(exc).__name__}: {exc}" if not isinstance(exc, ValueError) else str(exc)
-    one_line = one_line.splitlines()[0] if one_line else type(exc).__name__
-    out_dir.mkdir(parents=True, exist_ok=True)
-    tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-    write_json(out_dir / "error.json", {"status": "failed", "error": one_line, "overrides": overrides, "traceback": tb})
+    """``error.json`` (with the traceback) and the one line of a failed job; returns the line.
+
+    The line is the error's first line cut to :data:`LINE_MAX` characters; ``error.json`` keeps it
+    as ``error``, the whole message as ``message`` (when the line is not all of it) and the
+    traceback, each within half of :data:`RECORD_MAX`. A full disk (ENOSPC, EDQUOT) is the line
+    ``no space left on device writing <file>: free space and resume with resume=<last.pt>``.
+    Never raises: ``error.json`` is written if the disk allows (its temporary file removed if not)."""
+    try:
+        if disk_full(exc):
+            full = _disk_full_line(prog, exc, out_dir)
+            message = f"{type(exc).__name__}: {exc}"
+        else:
+            message = str(exc)
+            full = f"{type(exc).__name__}: {message}" if not isinstance(exc, ValueError) else message
+            full = full.splitlines()[0] if full else type(exc).__name__
+        one_line = cut_line(full, 3 * 4096 if disk_full(exc) else LINE_MAX)  # paths only: the hint stays whole
+        record = {"status": "failed", "error": one_line}
+        if disk_full(exc) or one_line != full or "\n" in message.strip():  # what the line leaves out
+            record["message"] = _bounded(message, RECORD_MAX // 2)
+        if disk_full(exc):
+            resume = getattr(exc, "resume", None)
+            record.update(resume=None if resume is None else str(resume), resume_epoch=getattr(exc, "resume_epoch", None))
+        tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        record.update(overrides=[cut_line(o, 4096, None) for o in overrides], traceback=_bounded(tb, RECORD_MAX // 2))
+    except Exception:  # noqa: BLE001 - an exception that cannot even be shown: its type
+        one_line = type(exc).__name__
+        record = {"status": "failed", "error": one_line, "overrides": list(overrides)}
+    _record(Path(out_dir), record)
     print(f"{prog}: error: {one_line}", file=sys.stderr)
-    log.error("job failed: %s", one_line)  # the job's log ends with why it stopped
+    with contextlib.suppress(Exception):
+        log.error("job failed: %s", one_line)  # the job's log ends with why it stopped
     return one_line
 
 
@@ -763,8 +890,7 @@ def interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> 
             then += f" (epoch {exc.resume_epoch})"
     else:
         then = "nothing to resume" if prog.endswith(".train") else "no result written"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_json(out_dir / "error.json", {
+    _record(Path(out_dir), {
         "status": "interrupted", "signal": name, "error": f"interrupted by {name}", "epoch": exc.epoch,
         "resume": None if exc.resume is None else str(exc.resume), "resume_epoch": exc.resume_epoch,
         "overrides": overrides})
@@ -772,15 +898,22 @@ def interrupted(prog: str, exc: Interrupted, out_dir: Path, overrides: list) -> 
     print(f"{prog}: interrupted by {name}{' ' + where if where else ''}; {then}", file=sys.stderr)
 
 
+#: Hydra's flags that print something and run no job.
+_INFO_FLAGS = frozenset({"--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--shell-completion", "-sc"})
+
+
 def preflight(prog: str, args: list[str], config_name: str, check: Callable[[DictConfig], None]) -> None:
     """Check the command-line overrides before Hydra starts: config-group choices, keys, types and
     ranges of every value (every value of a sweep too), then ``check`` on the composed config of
     each value. The first problem exits with status 2 and one line naming the key and what is
-    allowed."""
+    allowed. ``--help``, ``--hydra-help``, ``--info`` and ``--cfg`` run no job: Hydra answers
+    them without the checks (a required key such as ``checkpoint`` may be missing)."""
+    if any(a.split("=", 1)[0] in _INFO_FLAGS for a in args):
+        return
     try:
         check_overrides(args, config_name, check)
     except ValueError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {cut_line(exc, PASTE_MAX, None)}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:  # Ctrl-C while the overrides are checked: nothing has started
         print(f"{prog}: interrupted by SIGINT before the job started", file=sys.stderr)

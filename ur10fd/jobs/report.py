@@ -397,7 +397,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     try:
         written = write_report(args.runs, args.out, args.paper, args.only)
     except ValueError as exc:
-        print(f"ur10fd.report: error: {exc}", file=sys.stderr)
+        from ur10fd.jobs.entry import LINE_MAX, cut_line
+
+        print(f"ur10fd.report: error: {cut_line(exc, LINE_MAX, None)}", file=sys.stderr)  # issue 23 D9: bounded
         return 2
     for p in written:
         print(f"wrote {p}")

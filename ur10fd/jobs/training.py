@@ -63,7 +63,7 @@ from ur10fd.config.traps import warn_chance_traps  # issue 21 item 7: chance-lev
 from ur10fd.io import checkpoint, plots
 from ur10fd.io.jsonio import write_json
 from ur10fd.io.tensorboard import TensorBoardRun
-from ur10fd.jobs.entry import Interrupted, job_signals
+from ur10fd.jobs.entry import Interrupted, disk_full, job_signals
 from ur10fd.learn.data import (
     DataSet,
     FixedBatches,
@@ -250,15 +250,40 @@ class SequenceData:
 def train(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
     """Run one training job; returns the content of ``metrics.json``."""
     stop = job_signals()
-    with contextlib.ExitStack() as held:
-        job = prepare(cfg, out_dir, overrides, stop=stop, held=held)
-        try:
-            _fit(job.trainer, job.saver, job.tb)
-            if job.trainer.interrupted:
-                raise Interrupted(stop.signum)
-            return finish(job)
-        except Interrupted as exc:
-            raise interrupted(job, exc)
+    job = None
+    try:
+        with contextlib.ExitStack() as held:
+            job = prepare(cfg, out_dir, overrides, stop=stop, held=held)
+            try:
+                _fit(job.trainer, job.saver, job.tb)
+                if job.trainer.interrupted:
+                    raise Interrupted(stop.signum)
+                return finish(job)
+            except Interrupted as exc:
+                raise interrupted(job, exc)
+    except OSError as exc:
+        if disk_full(exc):
+            raise _disk_full(job, cfg, exc)
+        raise
+
+
+def _disk_full(job: Optional[TrainingJob], cfg: DictConfig, exc: OSError) -> OSError:
+    """``exc`` (ENOSPC / EDQUOT) with the resume point the job leaves as ``exc.resume`` (and
+    ``resume_epoch``): the last ``last.pt`` written whole (a failed write leaves the one before it
+    and no temporary file), else the checkpoint it resumed from, else None; TensorBoard closed
+    (best effort). :func:`ur10fd.jobs.entry.failed` says it in one line."""
+    exc.resume, exc.resume_epoch = None, None
+    if job is not None:
+        with contextlib.suppress(Exception):
+            job.tb.close()
+        last = job.saver.dir / "last.pt"
+        if job.saver.saved_epoch is not None and last.is_file():
+            exc.resume, exc.resume_epoch = last, job.saver.saved_epoch
+    if exc.resume is None and cfg.get("resume"):
+        exc.resume = Path(str(cfg.resume))
+        if job is not None and job.ckpt is not None:
+            exc.resume_epoch = int(job.ckpt["trainer"]["epoch"])
+    return exc
 
 
 def prepare(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = (), stop=None,
@@ -580,11 +605,16 @@ def _fit(trainer: Trainer, saver: _Checkpoints, tb: TensorBoardRun) -> None:
         # nothing already done is lost: between epochs the state is whole and is saved; inside an
         # epoch it is not, so last.pt keeps the last periodic checkpoint (an exact resume point)
         if not trainer.mid_epoch:
-            saver.save("last")
+            try:
+                saver.save("last")
+            except OSError as err:  # e.g. a full disk: last.pt keeps the last checkpoint written (whole)
+                log.warning("cannot write %s (%s): it keeps the last checkpoint written", saver.dir / "last.pt",
+                            err.strerror or type(err).__name__)
         else:
             log.warning("interrupted inside epoch %d: %s keeps the last checkpoint written", trainer.epoch + 1,
                         saver.dir / "last.pt")
-        tb.close()
+        with contextlib.suppress(Exception):  # the error that stopped the fit is the one to report
+            tb.close()
         raise
     saver.save("last")
     trainer.restore_best()
@@ -603,9 +633,16 @@ def _tb_epoch(tb: TensorBoardRun, record: dict, task) -> None:
         tb.writer.add_scalar("lr", record["lr"], step)
 
 
-def _curves(history, task):
-    """The loss and headline curves, labelled for the task (the classifier's figure as ever)."""
-    fig = plots.curves_figure(history)
+def _kept(trainer) -> tuple[Optional[int], str]:
+    """(the epoch whose weights a finished fit kept, its label) for the curves."""
+    return trainer.best_epoch, ("last epoch kept" if trainer.select == "last" else "best epoch restored")
+
+
+def _curves(history, task, trainer=None):
+    """The loss and headline curves, labelled for the task (the classifier's figure as ever), the
+    kept epoch marked."""
+    epoch, kept = _kept(trainer) if trainer is not None else (None, "")
+    fig = plots.curves_figure(history, epoch, kept)
     if task.name != "fault_class":
         a1, a2 = fig.axes[:2]
         a1.set_ylabel(task.loss_label)
@@ -614,6 +651,8 @@ def _curves(history, task):
         a2.plot([h["epoch"] for h in history], [scale * h["val_accuracy"] for h in history], label="validation")
         a2.set_xlabel("epoch")
         a2.set_ylabel(task.headline_label)
+        if epoch is not None:
+            a2.axvline(epoch, color="0.4", ls="--", lw=1.0, label=f"{kept} ({epoch})")
         a2.legend()
     return fig
 
@@ -627,7 +666,7 @@ def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, n
         fpr, tpr = roc_curves(logits_te, Y_te)
         figs = {"confusion_matrix": plots.confusion_figure(m_test["confusion_matrix"], names, "Test confusion matrix"),
                 "roc": plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr), "Test one-vs-rest ROC"),
-                "curves": plots.curves_figure(trainer.history)}
+                "curves": plots.curves_figure(trainer.history, *_kept(trainer))}
         for tag, fig in figs.items():
             tb.figure(f"figures/{tag}", fig, trainer.epoch)
             if cfg.trainer.figures:
@@ -645,7 +684,7 @@ def _task_figures(cfg, tb, trainer, m_val, m_test, out_dir: Path, task) -> None:
     """A task other than the classifier: the curves figure (no confusion matrix, ROC or PR
     curves: they are the classifier's), the hparams entry with the task's scalar scores."""
     if cfg.trainer.figures or cfg.trainer.tensorboard:
-        fig = _curves(trainer.history, task)
+        fig = _curves(trainer.history, task, trainer)
         tb.figure("figures/curves", fig, trainer.epoch)
         if cfg.trainer.figures:
             plots.save(fig, out_dir / "figures" / "curves.png")
