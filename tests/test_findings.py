@@ -268,6 +268,22 @@ def test_no_trap_where_the_features_work(ov):
     assert traps(ov) == []
 
 
+def test_joints_the_pose_cannot_show_or_tell_apart_are_a_trap_whatever_the_features():
+    """Item 4: an iiwa14 held straight (joints 2, 4, 6 at 0) turns joints 1, 3, 5, 7 about one
+    vertical line: every pair of them moves the tool alike, so no feature can tell their faults
+    apart; bending joint 2 separates joint 1 from the others, and the UR10's study path has none."""
+    straight = ["robot=iiwa14", "features=residual", "trajectory.start_deg=[0,0,0,0,0,0,0]",
+                "trajectory.end_deg=[30,0,20,0,10,0,40]"]
+    lines = traps(straight)
+    pairs = {tuple(int(x) for x in re.match(r"joints (\d) and (\d) ", ln).groups()) for ln in lines}
+    assert pairs == {(1, 3), (1, 5), (1, 7), (3, 5), (3, 7), (5, 7)}, lines
+    assert all("no feature can tell their faults apart" in ln and "\n" not in ln for ln in lines)
+    bent = traps(["robot=iiwa14", "features=residual", "trajectory.start_deg=[0,30,0,0,0,0,0]",
+                  "trajectory.end_deg=[30,40,20,0,10,0,40]"])
+    assert {tuple(int(x) for x in re.match(r"joints (\d) and (\d) ", ln).groups()) for ln in bent} == {(3, 5), (3, 7), (5, 7)}
+    assert traps(["features=residual"]) == []
+
+
 def test_a_trap_warns_before_training_and_again_at_the_end(tmp_path, caplog):
     """Item 7: training pose_rpy on a random motion: a warning before the first epoch, again at the
     end, and metrics.json's ``warnings``; a residual run has an empty list."""

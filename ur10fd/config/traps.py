@@ -53,19 +53,61 @@ def _motions(cfg: DictConfig, sc) -> Optional[str]:
     return None
 
 
+#: A joint's column of the pose Jacobian (mm/deg and deg/deg) smaller than this at every sample
+#: of the motion, or two joints' columns closer than this, is a joint the pose cannot show (or two
+#: it cannot tell apart): a 1 deg fault would move the tool by less than a nanometre.
+INVISIBLE_PER_DEG = 1e-6
+#: The kinematics check looks at this many samples of the motion, evenly spread.
+KINEMATICS_SAMPLES = 64
+
+
+def hidden_joints(sc) -> list[str]:
+    """One line per joint the tool pose cannot show along the scenario's motion (its column of the
+    pose Jacobian zero at every sample) and per pair of joints it cannot tell apart (their columns
+    equal at every sample: their axes coincide all along the motion, e.g. an iiwa14 held straight),
+    whatever the features: no diagnoser can name such a fault."""
+    import torch
+
+    from ur10fd.sim.jacobian import pose_jacobian
+
+    t, q = sc.trajectory.sample(min(float(sc.sample_hz), 1000.0))
+    idx = torch.linspace(0, q.shape[0] - 1, min(q.shape[0], KINEMATICS_SAMPLES)).round().long().unique()
+    J = pose_jacobian(sc.robot, q[idx].to(torch.float64))  # (n, 6, dof)
+    names = sc.robot.joint_names
+    lines = []
+    size = torch.linalg.vector_norm(J, dim=1).amax(0)  # (dof,)
+    for j in torch.nonzero(size < INVISIBLE_PER_DEG).flatten().tolist():
+        lines.append(f"joint {j + 1} ({names[j]}) does not move the tool anywhere on this motion: its fault cannot be "
+                     "seen and its class trains to chance; use a motion that moves the joints it carries "
+                     "(trajectory=random)")
+    dof = J.shape[2]
+    for j in range(dof):
+        for k in range(j + 1, dof):
+            if size[j] >= INVISIBLE_PER_DEG and float(torch.linalg.vector_norm(J[:, :, j] - J[:, :, k], dim=1).max()) \
+                    < INVISIBLE_PER_DEG:
+                lines.append(f"joints {j + 1} and {k + 1} ({names[j]}, {names[k]}) move the tool alike all along this "
+                             "motion (their axes coincide): no feature can tell their faults apart, so their two "
+                             "classes are at best a coin toss; use a motion that bends the joints between them "
+                             "(trajectory=random)")
+    return lines
+
+
 def chance_traps(cfg: DictConfig, sc) -> list[str]:
-    """One line per chance-level trap of a training config and its scenario (empty: none)."""
+    """One line per chance-level trap of a training config and its scenario (empty: none): joints
+    the pose cannot show on the motion (:func:`hidden_joints`), and pose-only features on motions
+    they cannot generalise across."""
+    hidden = hidden_joints(sc)
     where = _motions(cfg, sc)
     if where is None or not pose_only(sc.features):
-        return []
+        return hidden
     if cfg.task.name == "fault_class":
         n = sc.robot.dof + 1
         level = f"chance level ({n} classes: {100 / n:.1f} %)"
     else:
         level = f"chance level (task={cfg.task.name})"
-    return [f"features={sc.features.name} is the pose alone, which cannot tell the fault classes apart {where}: "
-            f"a joint fault moves the pose far less than the motion does, so this trains to about {level}; "
-            f"use {FIX}"]
+    return hidden + [f"features={sc.features.name} is the pose alone, which cannot tell the fault classes apart "
+                     f"{where}: a joint fault moves the pose far less than the motion does, so this trains to about "
+                     f"{level}; use {FIX}"]
 
 
 def warn_chance_traps(cfg: DictConfig, sc, log: logging.Logger, again: bool = False) -> list[str]:
