@@ -28,7 +28,8 @@ test: $(STAMP)
 test-all: $(STAMP)
 	HYPOTHESIS_PROFILE=full $(PY) -m pytest -q -m '' $(TEST_FLAGS) $(ARGS)
 
-# Tables V and VI with three protocols x 3 seeds, regenerated into experiments/ (about 13 min on 2 cores)
+# Tables V and VI (the early-stopped protocols with 20 seeds a cell, adam and best with 3), regenerated into
+# experiments/; about 56 minutes on 2 cores (3350 s, issue 20), reproduce.sh prints its own time at the end
 reproduce: $(STAMP)
 	PY=$(PY) bash experiments/reproduce.sh
 
