@@ -164,7 +164,7 @@ def test_a_window_lifts_the_multilabel_bound_under_noise(ur10):
     ({"max_faulty": 0}, "max_faulty must be an integer in [1, 6]"),
     ({"max_faulty": 7}, "max_faulty must be an integer in [1, 6]"),
     ({"max_faulty": 2, "n_faulty_prior": [0.5, 0.5]}, "n_faulty_prior must have max_faulty + 1 = 3 entries"),
-    ({"max_faulty": 2, "n_faulty_prior": [0.5, 0.5, 0.5]}, "n_faulty_prior must hold probabilities >= 0 summing to 1"),
+    ({"max_faulty": 2, "n_faulty_prior": [0.5, 0.5, 0.5]}, "n_faulty_prior must sum to 1"),
     ({"max_faulty": 2, "n_faulty_prior": 0.5}, "n_faulty_prior must be a list of 1 to 3 probabilities"),
     ({"no_fault_prior": 0.5, "n_faulty_prior": [0.5, 0.5]}, "no_fault_prior and n_faulty_prior are not allowed together"),
 ])

@@ -32,6 +32,34 @@ def finite(name: str, value: Any) -> float:
     return v
 
 
+def probabilities(name: str, value: Any, most: int) -> tuple[float, ...]:
+    """A list of 1..``most`` finite numbers >= 0 summing to 1 (to 1e-6), one line naming ``name``."""
+    from collections.abc import Sequence
+
+    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not 1 <= len(value) <= most
+            or any(isinstance(v, bool) for v in value)):
+        raise ValueError(f"{name} must be a list of 1 to {most} probabilities [p0, p1, ...], got {value!r}")
+    p = tuple(finite(name, v) for v in value)
+    if min(p) < 0:
+        raise ValueError(f"{name} must hold probabilities >= 0, got {list(value)!r}")
+    if abs(sum(p) - 1.0) > 1e-6:
+        raise ValueError(f"{name} must sum to 1, got {list(value)!r} (sum {sum(p):.9g})")
+    return p
+
+
+def one_line(exc: BaseException, with_type: bool = False, limit: int = 200) -> str:
+    """An exception's text as one line (whitespace runs joined, cut to ``limit`` characters with
+    "..."), for the tail of a refusal; its type's name when it has no text (``with_type``: always,
+    as ``Type: text``)."""
+    text = " ".join(str(exc).split())
+    if len(text) > limit:
+        text = text[:limit] + "..."
+    name = type(exc).__name__
+    if not text:
+        return name
+    return f"{name}: {text}" if with_type else text
+
+
 def one_of(name: str, value: Any, allowed) -> Any:
     if value not in allowed:
         raise ValueError(f"{name} must be one of {', '.join(map(str, allowed))}; got {value!r}")

@@ -156,8 +156,7 @@ def set_rng_state(state: dict) -> None:
 # Loading and checking
 # --------------------------------------------------------------------------------------------
 def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return f"{type(exc).__name__}: {text.splitlines()[0][:200]}" if text else type(exc).__name__
+    return _checks.one_line(exc, with_type=True)
 
 
 def load(path: str | Path, sha256: Optional[str] = None) -> dict:

@@ -101,15 +101,7 @@ def _number(name: str, value) -> float:
 _int = _checks.integer  # the one integer check (ur10fd._checks)
 
 
-def _probabilities(name: str, value, most: int) -> tuple[float, ...]:
-    """1..``most`` finite probabilities >= 0 summing to 1 (to 1e-6), one line naming ``name``."""
-    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not 1 <= len(value) <= most
-            or any(isinstance(v, bool) for v in value)):
-        raise ValueError(f"{name} must be a list of 1 to {most} probabilities [p0, p1, ...], got {value!r}")
-    p = tuple(_number(name, v) for v in value)
-    if min(p) < 0 or abs(sum(p) - 1.0) > 1e-6:
-        raise ValueError(f"{name} must hold probabilities >= 0 summing to 1, got {list(value)!r}")
-    return p
+_probabilities = _checks.probabilities  # the one probability-list check (ur10fd._checks)
 
 
 def _g(x: float) -> str:

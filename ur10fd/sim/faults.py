@@ -265,17 +265,7 @@ class Drift(Fault):
         return torch.where(t >= self.onset_s, delta, torch.zeros_like(delta))
 
 
-def _probabilities(name: str, value, most: int) -> tuple[float, ...]:
-    """A list of 1..``most`` finite numbers >= 0 summing to 1 (to 1e-6), one line naming ``name``."""
-    if (isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not 1 <= len(value) <= most
-            or any(isinstance(v, bool) for v in value)):
-        raise ValueError(f"{name} must be a list of 1 to {most} probabilities [p0, p1, ...], got {value!r}")
-    p = tuple(_checks.finite(name, v) for v in value)
-    if min(p) < 0:
-        raise ValueError(f"{name} must hold probabilities >= 0, got {list(value)!r}")
-    if abs(sum(p) - 1.0) > 1e-6:
-        raise ValueError(f"{name} must sum to 1, got {list(value)!r} (sum {sum(p):.9g})")
-    return p
+_probabilities = _checks.probabilities  # the one probability-list check (ur10fd._checks)
 
 
 #: The most faulty joints ``multi`` may draw at once (the length of ``n_faulty_probs`` minus one).

@@ -29,6 +29,7 @@ from typing import Optional
 
 import torch
 
+from ur10fd import _checks
 from ur10fd.resources import urdf_dir
 from ur10fd.sim.calibration import UR_ARMS, UR_URDF_ARMS, Calibration, load_calibration, ur_urdf
 from ur10fd.sim.dh import DH_TABLES
@@ -67,8 +68,7 @@ def resolve_urdf(urdf: Optional[str | Path]) -> Path:
     return path
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
+_one_line = _checks.one_line  # the one exception-to-line rule (ur10fd._checks)
 
 
 # --------------------------------------------------------------------------------------------
