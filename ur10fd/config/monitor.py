@@ -52,7 +52,9 @@ class RecordingConfig:
     delimiter: str = "auto"  # auto | comma (ur_rtde) | space (UR's RTDE client)
     time_column: str = "timestamp"  # seconds
     q_columns: str = "target_q"  # commanded joints: <prefix>_0 .. <prefix>_5, rad
-    pose_columns: str = "actual_TCP_pose"  # measured pose: <prefix>_0 .. (a tracker's column set works too)
+    # the measured pose's columns (in pose_log's file if set, else in log's): a prefix (<prefix>_0 ..) or a list of
+    # 6 (rotvec) or 7 (quaternion) column names, e.g. [x,y,z,qw,qx,qy,qz]
+    pose_columns: Any = "actual_TCP_pose"
     pose_format: str = "rotvec"  # rotvec (x y z rx ry rz) | quat_wxyz | quat_xyzw (x y z + 4)
     position_unit: str = "m"  # m | mm
     # TCP offset set on the robot, pose vector [x, y, z m, rx, ry, rz rad] of the TCP in tool0;
@@ -65,6 +67,13 @@ class RecordingConfig:
     gap_factor: float = 5.0  # a time step longer than this many median periods is a gap (flagged, not refused)
     max_line_bytes: int = 65536  # a longer line is refused (a UR log line with 100 columns is ~2 KB)
     bag: BagConfig = field(default_factory=BagConfig)  # a ROS 2 bag's topics, frames and time tolerance
+    # Two streams (docs/monitor.md "Two streams: a tracker's own file"): the pose from a tracker's own file, its own
+    # rate and clock; the joints (log=) interpolated at its times, never extrapolated nor across a gap
+    pose_log: Optional[str] = None  # the tracker's file (CSV) or a ROS 2 bag (recording.bag.pose_topic); null: the pose is in log=
+    pose_time_column: str = "time"  # the tracker file's time column
+    pose_time_unit: Optional[str] = None  # s | ms | us | ns; null: recording.time_unit
+    joints: Optional[str] = None  # actual_q (the encoders) | target_q (commanded); null: actual_q with pose_log, else q_columns
+    time_offset_s: float = 0.0  # how far the tracker's clock is ahead of the robot's: a pose stamped t was taken at robot time t - time_offset_s
 
 
 @dataclass
@@ -93,6 +102,36 @@ def _fail(key: str, value: Any, allowed: str) -> None:
 
 def _num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _validate_streams(c, r) -> None:
+    """The pose keys and the two streams' keys (``recording.pose_log`` and its company)."""
+    from ur10fd.io.robot_log import joint_prefix, pose_column_names
+    from ur10fd.io.rosbag import is_bag
+    from ur10fd.io.tracker import time_offset
+
+    cols = OmegaConf.to_container(r.pose_columns) if OmegaConf.is_config(r.pose_columns) else r.pose_columns
+    pose_column_names(cols, r.pose_format)
+    if r.joints is not None and r.joints not in ("actual_q", "target_q"):
+        _fail("recording.joints", r.joints, "one of actual_q (the encoders), target_q (the commanded joints), or null "
+                                            "(actual_q with recording.pose_log, else recording.q_columns)")
+    joint_prefix(r)
+    if r.pose_time_unit is not None and r.pose_time_unit not in ("s", "ms", "us", "ns"):
+        _fail("recording.pose_time_unit", r.pose_time_unit, "one of s, ms, us, ns, or null (recording.time_unit)")
+    if not isinstance(r.pose_time_column, str) or not r.pose_time_column.strip():
+        _fail("recording.pose_time_column", r.pose_time_column, "the tracker file's time column name")
+    time_offset(r)
+    if r.pose_log is None:
+        return
+    if not c.log:
+        _fail("recording.pose_log", r.pose_log, "given with log= (the robot's joints: an RTDE CSV log or a ROS 2 bag); "
+                                                "the tracker's file holds the pose only")
+    if not (Path(r.pose_log).is_file() or is_bag(r.pose_log)):
+        _fail("recording.pose_log", r.pose_log, "an existing tracker file (CSV) or ROS 2 bag (a directory with "
+                                                "metadata.yaml, or a .mcap file)")
+    if r.joints == "target_q" and is_bag(c.log):
+        _fail("recording.joints", r.joints, f"actual_q with the ROS 2 bag log={c.log}: its JointState positions are the "
+                                            f"encoders'; target_q is in an RTDE CSV log")
 
 
 def validate(cfg: DictConfig | dict) -> None:
@@ -146,6 +185,7 @@ def validate(cfg: DictConfig | dict) -> None:
         if len(v) != 6 or not all(_num(x) for x in v):
             _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
     bag_options(r.bag)
+    _validate_streams(c, r)
     DecisionParams.from_config(c.decision)
     JointParams.from_config(c.decision)
     if c.live_every < 1:

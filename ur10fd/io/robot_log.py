@@ -18,6 +18,10 @@ The pose is brought to the frame the network was trained in (ur10fd's base -> to
 ``T = base_offset @ T_log @ inverse(tcp_offset)``, both pose vectors ``[x, y, z m, rx, ry, rz]``,
 identity by default.
 
+A tracker that writes its own file (``recording.pose_log``: its own rate and clock) is read with
+the joints of this log by :func:`ur10fd.io.tracker.read_streams` (``read_log`` hands it over): the
+joints interpolated at the tracker's times.
+
 A log is read one line at a time (a line longer than :data:`MAX_LINE_BYTES` is refused before it
 is read whole, the data lines are bounded by :data:`MAX_ROWS`) and checked for what a log from the
 wrong recorder or with the wrong settings looks like: a byte that is not UTF-8, positions beyond
@@ -52,6 +56,8 @@ from ur10fd.sim.trajectory import Trajectory
 
 DELIMITERS = {"comma": ",", "space": " "}
 POSE_FORMATS = ("rotvec", "quat_wxyz", "quat_xyzw")
+#: ``recording.joints``: the RTDE joints read (the encoders' ``actual_q``, the commanded ``target_q``)
+JOINT_SOURCES = ("actual_q", "target_q")
 #: ``recording.position_unit``: metres per unit
 POSITION_UNITS = {"m": 1.0, "mm": 1e-3}
 #: ``recording.time_unit``: ticks per second
@@ -162,6 +168,37 @@ def _cell(s: str, n: int = 40) -> str:
     return repr(s) if len(s) <= n else repr(s[:n]) + "..."
 
 
+def pose_column_names(value, pose_format: str, key: str = "pose_columns") -> list[str]:
+    """The pose's columns: a prefix ``p`` (``p_0 .. p_5``, ``.. p_6`` for a quaternion) or a list of
+    the 6 (``rotvec``: x y z rx ry rz) or 7 (a quaternion: x y z then its 4 numbers in
+    ``pose_format``'s order) column names; a bad value raises one line naming ``recording.<key>``."""
+    n = 6 if pose_format == "rotvec" else 7
+    if isinstance(value, str) and value and value.isprintable():
+        return [f"{value}_{j}" for j in range(n)]
+    items = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "__iter__") and not isinstance(
+        value, (str, bytes, dict)) else None
+    if items is None or len(items) != n or not all(isinstance(c, str) and c and c.isprintable() for c in items) \
+            or len(set(items)) != n:
+        order = "x, y, z, rx, ry, rz" if n == 6 else f"x, y, z, {'qw, qx, qy, qz' if pose_format == 'quat_wxyz' else 'qx, qy, qz, qw'}"
+        shown = items if items is not None else value
+        raise ValueError(f"recording.{key}={shown!r} is not allowed with recording.pose_format={pose_format}: must be a "
+                         f"column prefix (p: p_0 .. p_{n - 1}) or a list of {n} distinct column names ({order})")
+    return items
+
+
+def joint_prefix(fmt) -> str:
+    """The joints' column prefix: ``recording.joints`` (``actual_q`` | ``target_q``) if set, else
+    ``actual_q`` with a tracker's file (``recording.pose_log``), else ``recording.q_columns``.
+    ``joints`` and a ``q_columns`` other than the default that disagree are refused in one line."""
+    joints, q_cols = _get(fmt, "joints", None), _get(fmt, "q_columns", "target_q")
+    if joints is None:
+        return "actual_q" if _get(fmt, "pose_log", None) else q_cols
+    _choice("joints", joints, JOINT_SOURCES)
+    if q_cols not in ("target_q", joints):
+        raise ValueError(f"recording.joints={joints} and recording.q_columns={q_cols} disagree: set one of them")
+    return joints
+
+
 def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] = None,
              joint_names: Optional[Sequence[str]] = None, robot=None) -> RobotLog:
     """Read a ``ur_rtde`` (comma) or RTDE client (space) recording.
@@ -188,6 +225,11 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
     given) and the FK of the commanded joints must be near the measured positions.
     """
     path = Path(path)
+    if _get(fmt, "pose_log", None):  # the pose from a tracker's own file: two streams
+        from ur10fd.io.tracker import read_streams
+
+        return read_streams(path, _get(fmt, "pose_log", None), fmt, dof=dof, reach_m=reach_m,
+                            joint_names=joint_names, robot=robot)
     from ur10fd.io.rosbag import is_bag, read_bag  # here: rosbag imports this module
 
     if path.is_dir() or is_bag(path):
@@ -199,13 +241,46 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
     pos_unit = _choice("position_unit", _get(fmt, "position_unit", "m"), tuple(POSITION_UNITS))
     time_unit = _choice("time_unit", _get(fmt, "time_unit", "s"), tuple(TIME_UNITS))
     gap_factor = _number("gap_factor", _get(fmt, "gap_factor", GAP_FACTOR), 1.0, "a number > 1 (median periods)")
+    max_line = max_line_bytes(fmt)
+    reach_m = _reach(robot, reach_m)
+    time_col = _get(fmt, "time_column", "timestamp")
+    q_col = joint_prefix(fmt)
+    pose_value = _get(fmt, "pose_columns", "actual_TCP_pose")
+    pose_cols = pose_column_names(pose_value, pose_format)
+    pose_what = pose_value if isinstance(pose_value, str) else ", ".join(pose_cols)
+    wanted = [time_col] + [f"{q_col}_{j}" for j in range(dof)] + pose_cols
+    header, split, data, line_no = read_table(path, wanted, time_unit, delim_name, max_line)
+    t_s = data[:, 0] if time_unit == "s" else data[:, 0] / TIME_UNITS[time_unit]
+    period, gaps = _timing(path, t_s, data[:, 0], time_col, time_unit, gap_factor)
+    pv = data[:, 1 + dof:]
+    pos = pv[:, :3] * POSITION_UNITS[pos_unit] if pos_unit != "m" else pv[:, :3]
+    R = _rotations(path, pv, pose_format, pose_cols, line_no)
+    T = torch.zeros(data.shape[0], 4, 4, dtype=torch.float64)
+    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
+    B = pose_vector_to_matrix(_pose_vector("base_offset", _get(fmt, "base_offset", [0.0] * 6)))
+    tool = pose_vector_to_matrix(_pose_vector("tcp_offset", _get(fmt, "tcp_offset", [0.0] * 6)))
+    T = B @ T @ invert_pose(tool)
+    _check_positions(path, T, pv[:, :3], pose_cols, pos_unit, reach_m, line_no)
+    check_motion(path, data[:, 1:1 + dof], T, robot, lambda k, j: f"line {line_no[k]}, column {q_col}_{j}",
+                 lambda k: f"line {line_no[k]}", f"columns {q_col}_0..{dof - 1} and {pose_what}",
+                 "recording.q_columns, recording.base_offset, recording.tcp_offset")
+    return RobotLog(str(path), t_s, data[:, 1:1 + dof], T, header, "comma" if split.delim == "," else "space",
+                    gaps, period, time_unit)
+
+
+def max_line_bytes(fmt) -> int:
+    """The checked ``recording.max_line_bytes``."""
     max_line = _get(fmt, "max_line_bytes", MAX_LINE_BYTES)
     if isinstance(max_line, bool) or not isinstance(max_line, int) or max_line < 1:
         raise ValueError(f"recording.max_line_bytes={max_line!r} is not allowed: must be an integer >= 1")
-    reach_m = _reach(robot, reach_m)
-    time_col, pose_prefix = _get(fmt, "time_column", "timestamp"), _get(fmt, "pose_columns", "actual_TCP_pose")
-    wanted = ([time_col] + [f"{_get(fmt, 'q_columns', 'target_q')}_{j}" for j in range(dof)]
-              + [f"{pose_prefix}_{j}" for j in range(6 if pose_format == "rotvec" else 7)])
+    return max_line
+
+
+def read_table(path: Path, wanted: list[str], time_unit: str, delim_name: str = "auto",
+               max_line: int = MAX_LINE_BYTES, keys: str = "", what: str = "log"):
+    """(header, splitter, data (N, len(wanted)) float64, line numbers (N,)) of a delimited text file
+    whose first wanted column is its time (strictly increasing), read one line at a time by the
+    rules of :func:`read_log`. ``keys``: the keys to set, said after missing columns."""
     try:
         with open(path, "rb") as raw:
             bom = raw.read(3) == _BOM  # a spreadsheet's BOM is not part of the header
@@ -213,27 +288,20 @@ def read_log(path: str | Path, fmt=None, dof: int = 6, reach_m: Optional[float] 
                 raw.seek(0)
             with io.TextIOWrapper(raw, encoding="utf-8", errors="surrogateescape", newline="") as fh:
                 lines = _lines(path, fh, max_line, len(_BOM) if bom else 0)
-                header, split = _header(path, lines, wanted, delim_name)
+                header, split = _header(path, lines, wanted, delim_name, keys)
                 data, line_no = _rows(path, lines, header, split, wanted, time_unit)
     except OSError as e:
-        raise ValueError(f"{path}: cannot read the log: {e.strerror or type(e).__name__}") from None
-    t_s = data[:, 0] if time_unit == "s" else data[:, 0] / TIME_UNITS[time_unit]
-    period, gaps = _timing(path, t_s, data[:, 0], time_col, time_unit, gap_factor)
-    pv = data[:, 1 + dof:]
-    pos = pv[:, :3] * POSITION_UNITS[pos_unit] if pos_unit != "m" else pv[:, :3]
-    R = _rotations(path, pv, pose_format, pose_prefix, line_no)
-    T = torch.zeros(data.shape[0], 4, 4, dtype=torch.float64)
-    T[:, :3, :3], T[:, :3, 3], T[:, 3, 3] = R, pos, 1.0
-    B = pose_vector_to_matrix(_pose_vector("base_offset", _get(fmt, "base_offset", [0.0] * 6)))
-    tool = pose_vector_to_matrix(_pose_vector("tcp_offset", _get(fmt, "tcp_offset", [0.0] * 6)))
-    T = B @ T @ invert_pose(tool)
-    _check_positions(path, T, pv[:, :3], pose_prefix, pos_unit, reach_m, line_no)
-    q_col = _get(fmt, "q_columns", "target_q")
-    check_motion(path, data[:, 1:1 + dof], T, robot, lambda k, j: f"line {line_no[k]}, column {q_col}_{j}",
-                 lambda k: f"line {line_no[k]}", f"columns {q_col}_0..{dof - 1} and {pose_prefix}",
-                 "recording.q_columns, recording.base_offset, recording.tcp_offset")
-    return RobotLog(str(path), t_s, data[:, 1:1 + dof], T, header, "comma" if split.delim == "," else "space",
-                    gaps, period, time_unit)
+        raise ValueError(f"{path}: cannot read the {what}: {e.strerror or type(e).__name__}") from None
+    return header, split, data, line_no
+
+
+def columns_text(cols: Sequence[str]) -> str:
+    """``columns p_3..p_5`` for consecutive columns of a prefix, else ``columns x, y, z``."""
+    cols = list(cols)
+    stem, _, first = cols[0].rpartition("_")
+    if len(cols) > 1 and stem and first.isdigit() and cols == [f"{stem}_{int(first) + j}" for j in range(len(cols))]:
+        return f"columns {stem}_{first}..{int(first) + len(cols) - 1}"
+    return "columns " + ", ".join(_show(c) for c in cols)
 
 
 def _reach(robot, reach_m: Optional[float]) -> Optional[float]:
@@ -243,6 +311,16 @@ def _reach(robot, reach_m: Optional[float]) -> Optional[float]:
     return _checks.reach_bound_m(robot) if robot is not None else None
 
 
+def check_limits(path, q: torch.Tensor, robot, joint_at) -> None:
+    """Every joint of ``q`` (N, dof) rad within the limits of ``robot`` (without one, one turn each
+    way), or one ``ValueError`` line naming ``path`` and ``joint_at(k, j)`` (row k, joint j)."""
+    lower, upper = _checks.joint_limits(robot, q.shape[1])
+    hit = _checks.outside_limits(q, lower, upper)
+    if hit is not None:
+        k, j = hit
+        raise ValueError(f"{path}: {joint_at(k, j)}: {_checks.limits_message(q, k, j, lower, upper, robot)}")
+
+
 def check_motion(path, q: torch.Tensor, T: torch.Tensor, robot, joint_at, sample_at, what: str, keys: str) -> None:
     """A log's commanded joints ``q`` (N, dof) rad and poses ``T`` (N, 4, 4) by the rules of
     :mod:`ur10fd._checks` (those of ``Diagnoser.check_inputs``): every joint within the limits of
@@ -250,11 +328,7 @@ def check_motion(path, q: torch.Tensor, T: torch.Tensor, robot, joint_at, sample
     robot the FK of the joints near the measured positions (:func:`~ur10fd._checks.inconsistency`).
     One ``ValueError`` line naming ``path`` and the place: ``joint_at(k, j)`` (row k, joint j),
     ``sample_at(k)`` (row k); ``what``: the columns / topics, ``keys``: the keys to check."""
-    lower, upper = _checks.joint_limits(robot, q.shape[1])
-    hit = _checks.outside_limits(q, lower, upper)
-    if hit is not None:
-        k, j = hit
-        raise ValueError(f"{path}: {joint_at(k, j)}: {_checks.limits_message(q, k, j, lower, upper, robot)}")
+    check_limits(path, q, robot, joint_at)
     if robot is None:
         return
     bad = _checks.inconsistency(q, T, robot)
@@ -315,7 +389,7 @@ class _Splitter:
 
 
 def _header(path: Path, lines: Iterator[tuple[int, str]], wanted: list[str],
-            delim_name: str) -> tuple[list[str], _Splitter]:
+            delim_name: str, keys: str = "") -> tuple[list[str], _Splitter]:
     """(the header's columns, the line splitter) from the first non-blank line; refuses missing
     columns."""
     lineno, text = next(((n, ln) for n, ln in lines if ln.strip()), (None, None))
@@ -329,7 +403,7 @@ def _header(path: Path, lines: Iterator[tuple[int, str]], wanted: list[str],
         sep = "comma" if delim == "," else "space"
         raise ValueError(f"{path}: line {lineno} (header, {sep}-separated): missing column(s) "
                          f"{', '.join(missing)}; found {len(header)} column(s): {', '.join(_show(h) for h in header[:8])}"
-                         f"{' ...' if len(header) > 8 else ''}")
+                         f"{' ...' if len(header) > 8 else ''}{'; ' + keys if keys else ''}")
     return header, split
 
 
@@ -386,7 +460,8 @@ def _numbers(path: Path, lineno: int, cells: list[str], wanted: list[str], idx: 
 
 
 def _timing(path: Path, t_s: torch.Tensor, t_raw: torch.Tensor, time_col: str, unit: str,
-            gap_factor: float) -> tuple[float, List[Gap]]:
+            gap_factor: float, what: str = "a robot log", key: str = "time_unit",
+            rates: str = "UR: 125 or 500 Hz") -> tuple[float, List[Gap]]:
     """The median period (s) and the gaps; refuses a median period no robot log has, suggesting
     the time unit that would give a plausible one."""
     dt = torch.diff(t_s)
@@ -396,21 +471,21 @@ def _timing(path: Path, t_s: torch.Tensor, t_raw: torch.Tensor, time_col: str, u
         step = float(torch.diff(t_raw).median())
         fits = [u for u, k in TIME_UNITS.items() if lo <= step / k < hi]
         best = min(fits, key=lambda u: abs(math.log(step / TIME_UNITS[u] / 4e-3)), default=None)  # nearest 250 Hz
-        hint = f"looks like {best}: set recording.time_unit={best}" if best else "not a time in s, ms, us or ns"
+        hint = f"looks like {best}: set recording.{key}={best}" if best else "not a time in s, ms, us or ns"
         in_s = f" = {period:.4g} s" if unit != "s" else ""
         raise ValueError(f"{path}: column {time_col!r}: median time step {step:.4g} {unit}{in_s} ({1 / period:.4g} Hz) "
-                         f"with recording.time_unit={unit}, but a robot log is sampled at 1 Hz .. 10 kHz "
-                         f"(UR: 125 or 500 Hz): {hint}")
+                         f"with recording.{key}={unit}, but {what} is sampled at 1 Hz .. 10 kHz "
+                         f"({rates}): {hint}")
     big = torch.nonzero(dt > gap_factor * period).flatten().tolist()
     gaps = [Gap(i + 1, float(t_s[i]), float(t_s[i + 1]), float(t_s[i + 1] - t_s[i])) for i in big]
     return period, gaps
 
 
-def _check_positions(path: Path, T: torch.Tensor, p_raw: torch.Tensor, pose_prefix: str, unit: str,
-                     reach_m: Optional[float], line_no: array) -> None:
+def _check_positions(path: Path, T: torch.Tensor, p_raw: torch.Tensor, pose_cols: Sequence[str], unit: str,
+                     reach_m: Optional[float], line_no) -> None:
     """Refuses positions beyond the arm's reach (mm read as m: the hint says so) and, with
     ``position_unit=mm``, positions that all lie within a few mm of the origin (m read as mm)."""
-    cols = f"columns {pose_prefix}_0..2"
+    cols = columns_text(pose_cols[:3])
     r, far, limit, what = _checks.far_positions(T, reach_m)  # NaN too
     if far.numel():
         k = int(far[0])
@@ -432,7 +507,7 @@ def _check_positions(path: Path, T: torch.Tensor, p_raw: torch.Tensor, pose_pref
         raise ValueError(f"{path}: line {line_no[k]}: the pose is not finite")
 
 
-def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_prefix: str, line_no: array) -> torch.Tensor:
+def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_cols: Sequence[str], line_no) -> torch.Tensor:
     """(N, 3, 3) rotations of the pose columns (a rotation vector or a unit quaternion)."""
     if pose_format == "rotvec":
         r = pv[:, 3:6]
@@ -442,7 +517,7 @@ def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_prefix: str,
             k = int(bad[0])
             degrees = float(norm.median()) > MAX_ROTVEC_RAD
             hint = ": looks like degrees; the rotation vector must be in rad" if degrees else ""
-            raise ValueError(f"{path}: line {line_no[k]}, columns {pose_prefix}_3..5: rotation vector of norm "
+            raise ValueError(f"{path}: line {line_no[k]}, {columns_text(pose_cols[3:6])}: rotation vector of norm "
                              f"{float(norm[k]):.4g} rad > 2 pi is not a rotation vector{hint}")
         return rotvec_to_matrix(r)
     from pytorch_kinematics.transforms import quaternion_to_matrix
@@ -452,7 +527,7 @@ def _rotations(path: Path, pv: torch.Tensor, pose_format: str, pose_prefix: str,
     bad = torch.nonzero(~((norm - 1).abs() <= 1e-3)).flatten()
     if bad.numel():
         k = int(bad[0])
-        raise ValueError(f"{path}: line {line_no[k]}, columns {pose_prefix}_3..6: quaternion norm "
+        raise ValueError(f"{path}: line {line_no[k]}, {columns_text(pose_cols[3:7])}: quaternion norm "
                          f"{float(norm[k]):.4g} is not 1")
     return quaternion_to_matrix(quat / norm[:, None])
 

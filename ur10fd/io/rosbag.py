@@ -306,6 +306,74 @@ class _Stream:
         return t, np.frombuffer(self.rows, dtype=np.float64).reshape(len(t), self.width).copy()
 
 
+class BagStreams(NamedTuple):
+    """The two topics of a bag as read and checked (:func:`bag_streams`): ``joint_t_ns`` (M,) int64
+    header stamps and ``q`` (M, dof) rad in the chain's order, ``joints`` the joint stream (its
+    JointState names ``joints.columns``, each row's message number ``joints.index``, the skipped
+    messages); ``pose_t_ns`` (N,) and ``pose_rows`` (N, 7) ``x y z`` m and a unit quaternion
+    ``x y z w``; ``pose_type`` the pose topic's message type. A stream not asked for is empty."""
+
+    joints: "_Stream"
+    joint_t_ns: np.ndarray
+    q: np.ndarray
+    pose_t_ns: np.ndarray
+    pose_rows: np.ndarray
+    pose_type: str
+    opts: BagOptions
+
+
+def bag_streams(path: str | Path, names: Sequence[str], opts: BagOptions, joints: bool = True,
+                poses: bool = True) -> BagStreams:
+    """Read a bag's joint topic (``joints``) and pose topic (``poses``) in one pass, each checked
+    as :func:`read_bag` checks it (a missing topic, a wrong type, no messages, stamps that do not
+    increase, a NaN, a missing joint, a quaternion that is not unit, more than ``MAX_ROWS``): one
+    ``ValueError`` line naming the bag, the topic and the message. No alignment, no frames."""
+    path = Path(path)
+    _check_path(path)
+    Reader, store = _rosbags()
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as e:  # rosbags' ReaderError, a YAML or sqlite error, ...: one line
+        raise ValueError(f"{path}: cannot read the bag: {_one_line(e)}") from None
+    try:
+        jconns = _connections(path, reader.connections, opts.joint_topic, (JOINT_STATE,), "joint_topic") \
+            if joints else []
+        pconns = _connections(path, reader.connections, opts.pose_topic, POSE_TYPES, "pose_topic") if poses else []
+        pose_type = pconns[0].msgtype if pconns else ""
+        if len({c.msgtype for c in pconns}) > 1:
+            raise ValueError(f"{path}: topic {opts.pose_topic} has messages of several types "
+                             f"({', '.join(sorted({c.msgtype for c in pconns}))}): record one")
+        if pose_type == TF_MESSAGE and not (opts.parent_frame and opts.child_frame):
+            raise ValueError(f"{path}: topic {opts.pose_topic} is {TF_MESSAGE}: recording.bag.parent_frame and "
+                             f"recording.bag.child_frame must name the transform to take (e.g. base, tool0_controller)")
+        # what the bag's index (metadata.yaml) claims refuses early; the rows are counted as read (_read)
+        counts = {"joint_topic": sum(c.msgcount for c in jconns), "pose_topic": sum(c.msgcount for c in pconns)}
+        max_rows = _robot_log.MAX_ROWS
+        for key, n in counts.items():
+            if n > max_rows:
+                raise ValueError(f"{path}: topic {getattr(opts, key)} has {n} messages by the bag's metadata, more "
+                                 f"than {max_rows} (ur10fd.io.robot_log.MAX_ROWS): split the bag")
+        joints_s, poses_s, pairs = _read(path, reader, store, jconns, pconns, names, opts, pose_type)
+    finally:
+        reader.close()
+    jt, q = _checked(path, joints_s, "joint") if joints else (np.zeros(0, np.int64), np.zeros((0, len(names))))
+    pt, pv = _checked(path, poses_s, "pose") if poses else (np.zeros(0, np.int64), np.zeros((0, 7)))
+    if poses and pose_type == TF_MESSAGE and not len(pt):
+        raise ValueError(f"{path}: topic {opts.pose_topic} has no transform {opts.parent_frame} -> {opts.child_frame} "
+                         f"(recording.bag.parent_frame, recording.bag.child_frame); it has "
+                         f"{_short(f'{a} -> {b}' for a, b in sorted(pairs)) or 'no transforms'}")
+    # ---- the quaternions ----
+    quat = pv[:, 3:7]  # x y z w
+    norm = np.linalg.norm(quat, axis=1)
+    bad = np.flatnonzero(~(np.abs(norm - 1) <= QUAT_NORM_TOL))
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"{path}: topic {opts.pose_topic}, pose {k + 1} of {len(pt)}: quaternion norm {norm[k]:.4g} "
+                         f"is not 1 (a ROS orientation is a unit quaternion x, y, z, w)")
+    return BagStreams(joints_s, jt, q, pt, pv, pose_type, opts)
+
+
 def read_bag(path: str | Path, joints=None, fmt=None, reach_m: Optional[float] = None,
              dof: Optional[int] = None, robot=None) -> BagLog:
     """Read a ROS 2 bag (a directory with ``metadata.yaml``, sqlite3 or mcap storage, or a single
@@ -323,47 +391,8 @@ def read_bag(path: str | Path, joints=None, fmt=None, reach_m: Optional[float] =
     B = pose_vector_to_matrix(_pose_vector("base_offset", _get(fmt, "base_offset", [0.0] * 6)))
     tool = pose_vector_to_matrix(_pose_vector("tcp_offset", _get(fmt, "tcp_offset", [0.0] * 6)))
     reach_m = _reach(robot, reach_m)
-    _check_path(path)
-    Reader, store = _rosbags()
-    try:
-        reader = Reader(path)
-        reader.open()
-    except Exception as e:  # rosbags' ReaderError, a YAML or sqlite error, ...: one line
-        raise ValueError(f"{path}: cannot read the bag: {_one_line(e)}") from None
-    try:
-        jconns = _connections(path, reader.connections, opts.joint_topic, (JOINT_STATE,), "joint_topic")
-        pconns = _connections(path, reader.connections, opts.pose_topic, POSE_TYPES, "pose_topic")
-        pose_type = pconns[0].msgtype
-        if len({c.msgtype for c in pconns}) > 1:
-            raise ValueError(f"{path}: topic {opts.pose_topic} has messages of several types "
-                             f"({', '.join(sorted({c.msgtype for c in pconns}))}): record one")
-        if pose_type == TF_MESSAGE and not (opts.parent_frame and opts.child_frame):
-            raise ValueError(f"{path}: topic {opts.pose_topic} is {TF_MESSAGE}: recording.bag.parent_frame and "
-                             f"recording.bag.child_frame must name the transform to take (e.g. base, tool0_controller)")
-        # what the bag's index (metadata.yaml) claims refuses early; the rows are counted as read (_read)
-        counts = {"joint_topic": sum(c.msgcount for c in jconns), "pose_topic": sum(c.msgcount for c in pconns)}
-        max_rows = _robot_log.MAX_ROWS
-        for key, n in counts.items():
-            if n > max_rows:
-                raise ValueError(f"{path}: topic {getattr(opts, key)} has {n} messages by the bag's metadata, more "
-                                 f"than {max_rows} (ur10fd.io.robot_log.MAX_ROWS): split the bag")
-        joints_s, poses_s, pairs = _read(path, reader, store, jconns, pconns, names, opts, pose_type)
-    finally:
-        reader.close()
-    jt, q = _checked(path, joints_s, "joint")
-    pt, pv = _checked(path, poses_s, "pose")
-    if pose_type == TF_MESSAGE and not len(pt):
-        raise ValueError(f"{path}: topic {opts.pose_topic} has no transform {opts.parent_frame} -> {opts.child_frame} "
-                         f"(recording.bag.parent_frame, recording.bag.child_frame); it has "
-                         f"{_short(f'{a} -> {b}' for a, b in sorted(pairs)) or 'no transforms'}")
-    # ---- the quaternions ----
-    quat = pv[:, 3:7]  # x y z w
-    norm = np.linalg.norm(quat, axis=1)
-    bad = np.flatnonzero(~(np.abs(norm - 1) <= QUAT_NORM_TOL))
-    if bad.size:
-        k = int(bad[0])
-        raise ValueError(f"{path}: topic {opts.pose_topic}, pose {k + 1} of {len(pt)}: quaternion norm {norm[k]:.4g} "
-                         f"is not 1 (a ROS orientation is a unit quaternion x, y, z, w)")
+    st = bag_streams(path, names, opts)
+    joints_s, jt, q, pt, pv, pose_type = st.joints, st.joint_t_ns, st.q, st.pose_t_ns, st.pose_rows, st.pose_type
     # ---- alignment: each pose takes the nearest joint state within the tolerance ----
     tol_ns = int(round(opts.tolerance_s * 1e9))
     hi = np.searchsorted(jt, pt).clip(1, len(jt) - 1) if len(jt) > 1 else np.zeros(len(pt), dtype=np.int64)

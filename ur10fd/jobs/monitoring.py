@@ -35,7 +35,10 @@ def build_source(cfg, sc: Scenario):
     """A :class:`ScenarioSource` of the scenario, or a :class:`PoseLogSource` if ``log`` is set
     (read with the arm's limits, reach and FK: the plausibility rules of :mod:`ur10fd._checks`; a
     labelled log's ``onset_s`` checked against the log's own time span, :func:`check_log_onset`).
-    Returns (source, onset_s, sample_hz)."""
+    With ``recording.pose_log`` (a tracker's own file) the log's joints and the tracker's poses are
+    read as two streams and aligned at the tracker's samples, on the robot's clock
+    (:func:`ur10fd.io.tracker.read_streams`, which ``read_log`` hands them to): the source's rate is
+    the tracker's. Returns (source, onset_s, sample_hz)."""
     robot = sc.robot
     if cfg.log:
         from ur10fd.io.robot_log import read_log
@@ -120,7 +123,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     notes = log_notes(cfg) if cfg.log else []
     for note in notes:  # what this kind of log can and cannot show, said before the stream
         log.warning("%s", note)
-    if cfg.log:  # the reader's own notes (a bag's skipped messages), warned by the reader as it read
+    if cfg.log:  # the reader's own notes (a bag's skipped messages, a tracker's dropped samples), warned as it read
         notes += list(getattr(source.log, "notes", ()))
     if streamed and diagnoser.sequence and cfg.log:
         _check_rate(cfg, diagnoser, hz)
@@ -157,6 +160,8 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
         for e in summary["finding"]["joints"]:
             e["log_time_s"] = e["from_s"] + float(source.log.t_s[0])
     summary["notes"] = notes
+    if cfg.log and hasattr(source.log, "streams"):  # two streams: their files, rates, clock offset, samples dropped
+        summary["streams"] = source.log.streams
     gaps = _flag_gaps(summary, source, onset) if cfg.log else []
     write_trace_csv(out_dir / "trace.csv", trace)
     if cfg.scopes:
@@ -191,7 +196,9 @@ def _check_rate(cfg, diagnoser, hz: float) -> None:
     """A sequence model runs at the rate it was trained at: refuse another one in one line."""
     trained = diagnoser.sample_hz
     if trained and abs(hz / trained - 1.0) > RATE_TOLERANCE:
-        where = (f"the log {Path(cfg.log).name} is sampled at {hz:.4g} Hz" if cfg.log
+        pose_log = getattr(cfg.recording, "pose_log", None) if cfg.log else None  # two streams: the tracker's rate
+        where = (f"the tracker's file {Path(pose_log).name} is sampled at {hz:.4g} Hz" if pose_log else
+                 f"the log {Path(cfg.log).name} is sampled at {hz:.4g} Hz" if cfg.log
                  else f"the scenario is sampled at freq={hz:g} Hz")
         fix = (f"resample the log to {trained:g} Hz" if cfg.log else f"run it with freq={trained:g}")
         raise ValueError(f"checkpoint={cfg.checkpoint!r} is a sequence model trained at {trained:g} Hz but {where}: it "
@@ -357,7 +364,7 @@ def finding_line(f: dict) -> str:
 
 def log_notes(cfg) -> list[str]:
     """What a log whose pose is the controller's own can and cannot show, one line each (empty
-    for an external pose: a tracker's column set, a tracker's topic): the controller's TCP pose
+    for an external pose: a tracker's column set, topic or own file, ``recording.pose_log``): the controller's TCP pose
     (``actual_TCP_pose``, ur_robot_driver's ``tool0_controller``) is its forward kinematics of
     ``actual_q`` (the encoders), so against the commanded ``target_q`` it shows the following error
     (servo lag) as well as faults the encoders see, against ``actual_q`` (a bag's JointState
@@ -368,7 +375,10 @@ def log_notes(cfg) -> list[str]:
     r = cfg.recording
     external = "a fault the encoders cannot see (a calibration offset) needs an external pose"
     nothing = "the log can show no joint fault, only where the controller's kinematics differ from the robot model"
-    if is_bag(cfg.log):
+    pose_log = getattr(r, "pose_log", None)
+    if pose_log and not is_bag(pose_log):  # a tracker's own file: an external pose
+        return []
+    if is_bag(pose_log or cfg.log):
         b = r.bag
         if b.child_frame != "tool0_controller":
             return []
