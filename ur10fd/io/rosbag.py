@@ -199,9 +199,7 @@ def _check_path(path: Path) -> None:
         raise ValueError(f"{path}: not a {path.suffix.lower()[1:]} file (it starts with {head[:8]!r}, not {magic[:8]!r})")
 
 
-def _one_line(e: BaseException) -> str:
-    s = " ".join(str(e).split()) or type(e).__name__
-    return s if len(s) <= 200 else s[:200] + "..."
+_one_line = _checks.one_line  # the one exception-to-line rule (ur10fd._checks)
 
 
 def _robot_names(joints, dof: Optional[int]) -> list[str]:
