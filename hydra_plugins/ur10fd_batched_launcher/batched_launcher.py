@@ -8,11 +8,21 @@ Options (``hydra.launcher.<key>=``): ``n_jobs`` (worker processes for the groups
 backend; 1 runs everything in this process), ``max_group`` (the most jobs in one group: the
 memory bound), ``compile`` (the step as one ``torch.compile`` graph), ``fast_tanh``
 (``tanh`` as ``2 sigmoid(2z) - 1``: faster, a few ulps off ``torch.tanh``).
+
+A sweep is one unit of work (``n_jobs`` > 1 too): its worker processes die with it, ``kill -9``
+included, and hold its folder with it (a rerun into the folder is refused while any of them
+lives); SIGTERM / SIGINT reach every worker, each job stops as a job alone stops (an epoch
+boundary, ``last.pt``, ``error.json``, one line with its resume hint), a task not begun is not
+begun, and the sweep exits with status 143 / 130 (:mod:`ur10fd.jobs.batched_training`). The
+sweep folder keeps no lock once the sweep ends, however it ends.
 """
 
 # (no `from __future__ import annotations`: Hydra's plugin scan loads this module outside
 # sys.modules, where dataclasses cannot resolve string annotations)
 import logging
+import os
+import signal
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
@@ -48,13 +58,14 @@ def _check(n_jobs: int, max_group: int) -> None:
 
 
 def _execute(indices: Sequence[int], configs: Sequence[DictConfig], hydra_context: HydraContext,
-             task_function: TaskFunction, options: Dict[str, Any], singleton_state: Optional[Dict] = None) -> List:
+             task_function: TaskFunction, options: Dict[str, Any], singleton_state: Optional[Dict] = None) -> Any:
+    """One task in a worker process: its jobs' ``JobReturn``s, or ``Stopped`` (a signal)."""
     setup_globals()
     if singleton_state is not None:  # a worker process: Hydra's singletons as in the parent
         Singleton.set_state(singleton_state)
-    from ur10fd.jobs.batched_training import run_task
+    from ur10fd.jobs.batched_training import run_in_worker
 
-    return run_task(indices, configs, hydra_context, task_function, options)
+    return run_in_worker(indices, configs, hydra_context, task_function, options)
 
 
 class BatchedLauncher(Launcher):
@@ -70,6 +81,25 @@ class BatchedLauncher(Launcher):
         self.config, self.hydra_context, self.task_function = config, hydra_context, task_function
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
+        from ur10fd.jobs import entry
+        from ur10fd.jobs.batched_training import SweepSignals
+
+        assert self.config is not None
+        sweep_dir = os.path.abspath(str(self.config.hydra.sweep.dir))
+        stop = SweepSignals().install()  # from here a signal stops the sweep (no job starts after it)
+        try:
+            return self._launch(job_overrides, initial_job_idx, sweep_dir, stop)
+        except BaseException:  # stopped (a signal) or failed: the sweep is over, its folder keeps no lock
+            entry.release_sweep(sweep_dir)
+            raise
+        finally:
+            stop.restore()
+
+    def _launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int, sweep_dir: str,
+                stop: Any) -> Sequence[JobReturn]:
+        from ur10fd.jobs import entry
+        from ur10fd.jobs.batched_training import PROG, Stopped, run_stoppable, worker_start
+
         setup_globals()
         assert self.config is not None and self.hydra_context is not None and self.task_function is not None
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
@@ -96,15 +126,39 @@ class BatchedLauncher(Launcher):
                  sum(len(t) > 1 for t in tasks))
         for t in tasks:
             log.info("\t%s", " | ".join(" ".join(filter_overrides(job_overrides[i])) for i in t))
+        results: List[Any] = []
         if self.options["n_jobs"] == 1 or len(tasks) == 1:
-            results = [_execute(t, configs, self.hydra_context, self.task_function, self.options) for t in tasks]
-        else:
+            for t in tasks:  # in this process; a stopped task ends the sweep
+                results.append(run_stoppable(t, configs, self.hydra_context, self.task_function, self.options,
+                                             lambda: stop.signum))
+                if isinstance(results[-1], Stopped):
+                    break
+        elif stop.signum is None:
             from joblib import Parallel, delayed
 
             state = Singleton.get_state()
-            results = Parallel(n_jobs=min(self.options["n_jobs"], len(tasks)), backend="loky")(
-                delayed(_execute)(t, configs, self.hydra_context, self.task_function, self.options, state)
-                for t in tasks)
+            try:
+                stop.sweep_dir = sweep_dir if entry.share_sweep(sweep_dir) else None  # the workers hold it too
+            except entry.FolderRefused as exc:
+                print(f"{PROG}: error: {exc}", file=sys.stderr)
+                raise SystemExit(2) from None
+            with stop.forwarding():
+                results = Parallel(n_jobs=min(self.options["n_jobs"], len(tasks)), backend="loky",
+                                   initializer=worker_start, initargs=(os.getpid(), stop.sweep_dir))(
+                    delayed(_execute)(t, configs, self.hydra_context, self.task_function, self.options, state)
+                    for t in tasks)
+        stopped = [r for r in results if isinstance(r, Stopped)]
+        if stopped or (stop.signum is not None and len(results) < len(tasks)):
+            signum = stop.signum if stop.signum is not None else stopped[0].status - 128
+            if not any(s.started for s in stopped):  # no job said where it stopped: the sweep says it
+                begun = sum(len(t) for t, r in zip(tasks, results) if not isinstance(r, Stopped))
+                print(f"{PROG}: interrupted by {signal.Signals(signum).name} before "
+                      f"{'the sweep' if not begun else f'{len(configs) - begun} of its {len(configs)} jobs'} "
+                      "started; nothing to resume", file=sys.stderr)
+            raise SystemExit(128 + signum)
+        if stop.signum is not None:  # after the last job: its outputs are complete, the summary follows
+            log.warning("%s arrived after the sweep's last job: its outputs were completed",
+                        signal.Signals(stop.signum).name)
         runs: List[Optional[JobReturn]] = [None] * len(configs)
         for t, rets in zip(tasks, results):
             for i, r in zip(t, rets):

@@ -22,10 +22,17 @@ the batch plan (samples per epoch, batch size, validation size). Anything else r
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import ctypes
 import logging
+import os
+import signal
+import sys
+import threading
 import time
 import warnings
+from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 import torch
@@ -378,6 +385,13 @@ def prepare_member(task_cfg: DictConfig):
         entry.failed(PROG, exc, out_dir, overrides)
         entry.release(out_dir)
         return None
+    except entry.Interrupted as exc:  # a signal during its data generation: stopped at once, recorded
+        stop = entry.job_signals()
+        if stop is not None:
+            stop.closing = True
+        entry.interrupted(PROG, exc, out_dir, overrides)
+        entry.release(out_dir)
+        raise
 
 
 def plan(configs: Sequence[DictConfig], n_workers: int = 1, max_group: int = 64) -> list[list[int]]:
@@ -432,8 +446,18 @@ def run_task(indices: Sequence[int], configs: Sequence[DictConfig], hydra_contex
     rets = []
     with entry.signals() as stop:
         stop.start()
-        for i in indices:
-            rets.append(run(configs[i], prepare_member))
+        try:
+            for i in indices:
+                rets.append(run(configs[i], prepare_member))
+        except entry.Interrupted as exc:  # while a member was prepared: it and those prepared before it recorded
+            stop.closing = True
+            for n, r in enumerate(rets):
+                job = r.return_value if r.status == JobStatus.COMPLETED else None
+                if job is not None:
+                    entry.interrupted(PROG, training.interrupted(job, entry.Interrupted(exc.signum)), job.out_dir,
+                                      list(configs[indices[n]].hydra.overrides.task))
+                    entry.release(job.out_dir)
+            raise SystemExit(128 + exc.signum) from None
         jobs = {n: r.return_value for n, r in enumerate(rets) if r.status == JobStatus.COMPLETED}
         for n, r in enumerate(rets):
             if n not in jobs or jobs[n] is None:
@@ -472,28 +496,250 @@ def run_task(indices: Sequence[int], configs: Sequence[DictConfig], hydra_contex
         for n, job in jobs.items():
             subgroups.setdefault(group_key(job), []).append(n)
         complete = True
-        with stop.deferred():
-            for members in subgroups.values():
-                if not complete:
-                    break
-                group = [jobs[n] for n in members]
-                log.info("batched group of %d jobs: %s", len(group), ", ".join(
-                    " ".join(configs[indices[n]].hydra.overrides.task) or "(defaults)" for n in members))
-                try:
-                    complete = fit_group(group, compile=options.get("compile", False),
-                                         fast_tanh=options.get("fast_tanh", False), should_stop=stop.requested,
-                                         on_fitted=lambda k, m=members: done(m[k], jobs[m[k]]),
-                                         on_failed=lambda k, exc, m=members: fail(m[k], jobs[m[k]], exc))
-                except Exception as exc:  # noqa: BLE001 - the group's computation failed: every member still open
-                    for n in members:
-                        if n not in finished:
-                            fail(n, jobs[n], exc)
+        try:
+            with stop.deferred():
+                for members in subgroups.values():
+                    if not complete:
+                        break
+                    group = [jobs[n] for n in members]
+                    log.info("batched group of %d jobs: %s", len(group), ", ".join(
+                        " ".join(configs[indices[n]].hydra.overrides.task) or "(defaults)" for n in members))
+                    try:
+                        complete = fit_group(group, compile=options.get("compile", False),
+                                             fast_tanh=options.get("fast_tanh", False), should_stop=stop.requested,
+                                             on_fitted=lambda k, m=members: done(m[k], jobs[m[k]]),
+                                             on_failed=lambda k, exc, m=members: fail(m[k], jobs[m[k]], exc))
+                    except Exception as exc:  # noqa: BLE001 - the group's computation failed: every member still open
+                        for n in members:
+                            if n not in finished:
+                                fail(n, jobs[n], exc)
+        except entry.Interrupted:  # a second signal mid-epoch: at once, each open member's last resume point
+            complete = False
         if not complete:  # a signal: every open member records where it stopped and its resume point
             stop.closing = True
             for n, job in jobs.items():
                 if n not in finished:
+                    finished.add(n)
                     exc = training.interrupted(job, entry.Interrupted(stop.signum))
                     entry.interrupted(PROG, exc, job.out_dir, list(configs[indices[n]].hydra.overrides.task))
                     entry.release(job.out_dir)
             raise SystemExit(128 + stop.signum)
     return rets
+
+
+# ---- a sweep's processes stop with it (hydra.launcher.n_jobs > 1) ---------------------------------
+# The launcher's worker processes (joblib's loky) die with the launcher's process, a kill -9
+# included: Linux's parent-death signal (SIGKILL) and, where that is not to be had, a thread that
+# polls the parent's pid. Each holds the sweep folder with its parent (entry.join_sweep): a rerun
+# into the folder is refused while any process of the sweep lives. SIGTERM / SIGINT sent to the
+# launcher's process reach every worker (SweepSignals); each stops its jobs as one job stops: at
+# an epoch boundary, last.pt, error.json and its one line with the resume hint; a task not begun
+# is not begun. The workers have a process group of their own, so a terminal's Ctrl-C reaches
+# them once, through the launcher, not twice.
+
+#: prctl(2) option: the signal a process gets when its parent dies
+PR_SET_PDEATHSIG = 1
+#: how often a worker looks for its parent where there is no parent-death signal, seconds
+WATCH_EVERY = 0.2
+
+
+class Stopped:
+    """What a task of the plan returns when a signal stopped it: the exit status (128 + the
+    signal) and whether any of its jobs had started (each then recorded and said where it stopped)."""
+
+    def __init__(self, status: int, started: bool):
+        self.status, self.started = int(status), bool(started)
+
+    def __repr__(self) -> str:
+        return f"Stopped({self.status}, started={self.started})"
+
+
+def _die() -> None:
+    if hasattr(signal, "SIGKILL"):
+        os.kill(os.getpid(), signal.SIGKILL)
+    os._exit(137)
+
+
+def _parent_death_signal() -> bool:
+    """Ask the kernel for SIGKILL when the parent dies (Linux); False where there is none."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch(parent: int, every: float) -> None:
+    while True:
+        time.sleep(every)
+        if os.getppid() != parent:  # reparented: the parent is gone
+            _die()
+
+
+def die_with(parent: int, every: float = WATCH_EVERY) -> None:
+    """This process ends when process ``parent`` (its parent) ends, however it ends: the kernel's
+    parent-death signal where there is one, and a daemon thread that polls the parent's pid (the
+    portable fallback, and a second guard). Ends it at once if the parent is gone already."""
+    _parent_death_signal()
+    if os.name != "posix":  # (no reparenting to watch for)
+        return
+    if os.getppid() != parent:
+        _die()
+    threading.Thread(target=_watch, args=(parent, every), name="ur10fd-watch-parent", daemon=True).start()
+
+
+_WORKER: dict = {"sweep": None, "signum": None}
+
+
+def _worker_signal(signum: int, frame) -> None:  # between tasks: the next task does not start
+    if _WORKER["signum"] is None:
+        _WORKER["signum"] = signum
+
+
+def worker_start(parent: int, sweep_dir: Optional[str]) -> None:
+    """The initializer of each of the launcher's worker processes (see above)."""
+    die_with(parent)
+    if hasattr(os, "setpgid"):
+        with contextlib.suppress(OSError):
+            os.setpgid(0, 0)
+    for s in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(s, _worker_signal)
+    _WORKER["sweep"] = sweep_dir
+    if sweep_dir is not None:
+        from ur10fd.jobs import entry
+
+        if not entry.join_sweep(sweep_dir):  # the sweep is over, or the folder is another sweep's now
+            _die()
+
+
+def _noted_stop(sweep_dir: Optional[str]) -> Optional[int]:
+    """The signal the sweep's parent noted in the sweep's lock (SweepSignals), or None."""
+    if sweep_dir is None:
+        return None
+    from ur10fd.jobs import entry
+
+    try:
+        text = (Path(sweep_dir) / entry.SWEEP_LOCK).read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+    for line in text.splitlines():
+        if line.startswith("stop "):
+            return int(line.split()[1])
+    return None
+
+
+def worker_stopped() -> Optional[int]:
+    """In a worker: the signal that stops this sweep (its own, or its parent's note), or None."""
+    if _WORKER["signum"] is None:
+        _WORKER["signum"] = _noted_stop(_WORKER["sweep"])
+    return _WORKER["signum"]
+
+
+def run_stoppable(indices: Sequence[int], configs: Sequence[DictConfig], hydra_context, task_function,
+                  options: dict, stopped: Callable[[], Optional[int]]):
+    """:func:`run_task` as a unit a signal stops: its jobs' ``JobReturn``s, or :class:`Stopped`
+    (the task not begun: ``stopped()`` says the sweep is stopping; or its jobs stopped by a signal,
+    each recorded as a job alone records it). A signal before the first job starts waits for it
+    (:func:`ur10fd.jobs.entry.job_prelude`), then stops it before its first epoch."""
+    from ur10fd.jobs import entry
+
+    try:
+        with entry.job_prelude():
+            signum = stopped()
+            if signum is not None:
+                return Stopped(128 + signum, started=False)
+            return run_task(indices, configs, hydra_context, task_function, options)
+    except entry.Interrupted as exc:  # (signals().start(): before any job of the task was prepared)
+        return Stopped(128 + exc.signum, started=False)
+    except SystemExit as exc:  # a job's or the group's stop: recorded, its line printed
+        return Stopped(exc.code if isinstance(exc.code, int) else 1, started=True)
+
+
+def run_in_worker(indices, configs, hydra_context, task_function, options):
+    """:func:`run_stoppable` in a worker process: once a task is stopped, no later one starts."""
+    out = run_stoppable(indices, configs, hydra_context, task_function, options, worker_stopped)
+    if isinstance(out, Stopped) and _WORKER["signum"] is None:
+        _WORKER["signum"] = out.status - 128
+    return out
+
+
+class SweepSignals:
+    """SIGTERM / SIGINT in the launcher's process: recorded (:attr:`signum`) and, inside
+    :meth:`forwarding`, passed on to every worker process that joined the sweep (each signal once
+    to each worker: a second signal makes the workers abort at once, as a second signal does to a
+    job alone), and noted in the sweep's lock for a worker not yet started or between tasks."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self, sweep_dir: Optional[str] = None) -> None:
+        self.sweep_dir = sweep_dir
+        self.received: list[int] = []
+        self._previous: dict = {}
+        self._sent: dict[int, int] = {}
+        self._noted = 0
+        self._wake = threading.Event()
+        self._done = threading.Event()
+
+    @property
+    def signum(self) -> Optional[int]:
+        return self.received[0] if self.received else None
+
+    def install(self) -> "SweepSignals":
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def restore(self) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame) -> None:
+        self.received.append(signum)
+        self._wake.set()
+
+    @contextlib.contextmanager
+    def forwarding(self):
+        """While the workers run: a thread passes each signal on (and to a worker started later)."""
+        thread = threading.Thread(target=self._loop, name="ur10fd-sweep-signals", daemon=True)
+        self._done.clear()
+        thread.start()
+        try:
+            yield self
+        finally:
+            self._done.set()
+            self._wake.set()
+            thread.join()
+
+    def _loop(self) -> None:
+        while not self._done.is_set():
+            self._wake.wait(0.1)
+            self._wake.clear()
+            if self.received:
+                self._forward()
+
+    def _forward(self) -> None:
+        import multiprocessing
+
+        from ur10fd.jobs import entry
+
+        received = list(self.received)
+        if self.sweep_dir is not None and self._noted == 0:
+            with contextlib.suppress(OSError):  # before the workers are read: one that joins later sees the note
+                with open(Path(self.sweep_dir) / entry.SWEEP_LOCK, "a") as fh:
+                    fh.write(f"stop {received[0]}\n")
+            self._noted = 1
+        # a worker is signalled once it has joined (its handlers are in place; before that the
+        # default action would kill it mid-start and joblib would end the others with it)
+        joined = set(entry.lock_holders(self.sweep_dir, entry.SWEEP_LOCK)) if self.sweep_dir is not None else None
+        for p in multiprocessing.active_children():
+            pid = p.pid
+            if pid is None or (joined is not None and pid not in joined):
+                continue
+            for s in received[self._sent.get(pid, 0):]:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, s)
+            self._sent[pid] = len(received)

@@ -23,7 +23,11 @@ Run folders
     training run's folder: ``hydra.run.dir=<a training run's folder>`` is refused, even with
     ``overwrite=true``; give them their own folder (the default, or e.g. ``<run>/evaluate-1``).
     A folder is held by its job (``flock`` on ``.ur10fd.lock``): a second job started into it
-    while the first runs is refused. Temporary files of atomic writes (``.*.tmp``) that a killed
+    while the first runs is refused, in one line naming the holder's pid (written into the lock).
+    A sweep folder is held (``.ur10fd-sweep.lock``) by the sweep's process and, with
+    ``hydra/launcher=batched hydra.launcher.n_jobs>1``, by each of its worker processes
+    (:func:`share_sweep`, :func:`join_sweep`) until the last of them ends: a rerun into it never
+    mixes with a killed sweep's stragglers. Temporary files of atomic writes (``.*.tmp``) that a killed
     run left are removed when the next job starts in that folder.
 
 Signals
@@ -300,9 +304,43 @@ def _hold(folder: Path, name: str) -> bool:
             current = False
         if current:
             _HELD[path] = fd
+            with contextlib.suppress(OSError):  # who holds it, for the refusal of the next (lock_holders)
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
             return True
         os.close(fd)  # its holder removed it between our open and our lock
     return False
+
+
+def lock_holders(folder, name: str = LOCK) -> list[int]:
+    """The processes alive that wrote themselves into ``folder``'s lock ``name`` (its holder, and
+    a sweep's workers: :func:`join_sweep`), first the holder."""
+    pids: list[int] = []
+    try:
+        lines = (_abs(folder) / name).read_text().split("\n")
+    except (OSError, UnicodeDecodeError):
+        return pids
+    for line in lines:
+        if line.strip().isdigit() and int(line) not in pids and _alive(int(line)):
+            pids.append(int(line))
+    return pids
+
+
+def _alive(pid: int) -> bool:
+    if fcntl is None or pid <= 0:  # (not POSIX: os.kill would end the process)
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # another user's: alive
+    return True
+
+
+def _by(folder: Path, name: str) -> str:
+    pids = lock_holders(folder, name)
+    return f" (pid {', '.join(map(str, pids))})" if pids else ""
 
 
 def _release(folder: Path, name: str = LOCK) -> None:
@@ -322,6 +360,51 @@ def _release(folder: Path, name: str = LOCK) -> None:
 def release_sweep(sweep_dir) -> None:
     """Let go of a sweep folder :class:`RunFolders` took (at the end of the sweep)."""
     _release(sweep_dir, SWEEP_LOCK)
+
+
+_JOINED: list[int] = []  # the sweep lock descriptors a worker process holds until it ends (join_sweep)
+
+
+def share_sweep(sweep_dir) -> bool:
+    """The sweep folder this process holds (:class:`RunFolders`) made holdable by the sweep's
+    worker processes too (:func:`join_sweep`; ``flock`` turned shared): the folder stays held, and
+    a rerun into it refused, while any process of the sweep lives, a worker that outlived its
+    parent included. False: this process does not hold it (no lock: nothing to share)."""
+    path = str(_abs(sweep_dir) / SWEEP_LOCK)
+    fd = _HELD.get(path)
+    if fd is None or fcntl is None:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:  # (a conversion is not atomic: another took the folder in between)
+        _HELD.pop(path, None)
+        os.close(fd)
+        raise FolderRefused(f"{_abs(sweep_dir)} is in use by a running sweep{_by(_abs(sweep_dir), SWEEP_LOCK)}: "
+                            "give this one another hydra.sweep.dir (or leave it unset)") from None
+    return True
+
+
+def join_sweep(sweep_dir) -> bool:
+    """In a worker process of a sweep: hold the sweep folder with its parent (:func:`share_sweep`)
+    until this process ends, its pid written into the lock. False: the sweep is over or the folder
+    is another's now (the parent is gone): the worker must not run."""
+    if fcntl is None:
+        return True
+    path = str(_abs(sweep_dir) / SWEEP_LOCK)
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_APPEND)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        if not os.path.samestat(os.fstat(fd), os.stat(path)):
+            raise FileNotFoundError(path)
+        os.write(fd, f"{os.getpid()}\n".encode())
+    except OSError:
+        os.close(fd)
+        return False
+    _JOINED.append(fd)
+    return True
 
 
 def _held(folder: Path, name: str = LOCK) -> bool:
@@ -414,7 +497,8 @@ def claim_folder(folder, prog: str, kind: str, overwrite: bool, *, sweep: bool =
     folder = _abs(folder)
     lock = SWEEP_LOCK if sweep else LOCK
     if not _hold(folder, lock):
-        raise FolderRefused(f"{folder} is in use by another running job: give this one another "
+        raise FolderRefused(f"{folder} is in use by {'a running sweep' if sweep else 'another running job'}"
+                            f"{_by(folder, lock)}: give this one another "
                             f"{'hydra.sweep.dir' if sweep else 'hydra.run.dir'} (or leave it unset)")
     try:
         return _claim_held(folder, prog, kind, overwrite, sweep, keep, resume)
@@ -690,6 +774,25 @@ def release(out_dir: Path) -> None:
 
 
 @contextlib.contextmanager
+def job_prelude() -> Iterator[JobSignals]:
+    """Until :func:`run_job` or :func:`signals` starts the job, a signal waits (and then stops the
+    job before its first epoch, recorded), as :class:`RunFolders` arranges for a single run: a
+    launcher's task from its start (``hydra/launcher=batched``). Restored at the end if no job
+    started."""
+    global _ACTIVE
+    own = _ACTIVE is None
+    stop = _ACTIVE = _ACTIVE or JobSignals().install()
+    if not stop._prelude:
+        stop.prelude()
+    try:
+        yield stop
+    finally:
+        if own and _ACTIVE is stop:  # no job took it over (run_job and signals() restore it themselves)
+            stop.restore()
+            _ACTIVE = None
+
+
+@contextlib.contextmanager
 def signals() -> Iterator[JobSignals]:
     """The :class:`JobSignals` of a batch of jobs run in this process (a batched group): installed
     once, restored at the end."""
@@ -720,7 +823,7 @@ def _claim_job_folder(out_dir: Path, prog: str, kind: str, overrides: list, mult
                 f"overrides differ only in {', '.join(left_out) or 'keys'}, which the job folders' names leave out); "
                 "to run both, add 'hydra.sweep.subdir=job${hydra.job.num}'")
         if not _hold(_abs(out_dir), LOCK):
-            raise FolderRefused(f"{_abs(out_dir)} is in use by another running job")
+            raise FolderRefused(f"{_abs(out_dir)} is in use by another running job{_by(_abs(out_dir), LOCK)}")
         found = _run_results(_abs(out_dir))
         if found:
             raise FolderRefused(f"{_abs(out_dir)} already holds a job's result ({', '.join(found)}): two jobs of "
