@@ -53,9 +53,10 @@ def motion(robot, joints=3, hz=50.0, offset=0.5):
 
 
 def batched(d, q, pose):
-    """The batched path by hand: the feature kind, the diagnoser's logits, softmax in float64."""
+    """The batched path by hand: the feature kind, the diagnoser's logits, its posterior calibration
+    (a trained checkpoint's temperature; the study's network: none), softmax in float64."""
     X = d.features.compute(q, pose, d.robot if d.features.needs_nominal else None)
-    return torch.softmax(d.logits(X).double(), -1)
+    return torch.softmax(d.calibrated(d.logits(X).double()), -1)
 
 
 # ---- training, reload ---------------------------------------------------------------------------
@@ -212,7 +213,8 @@ def test_the_fast_residual_path_serves_every_scaler(residual_ckpt, scaler):
         b, fb, ub = slow(pose[k].numpy(), None, q[k].numpy())
         np.testing.assert_allclose(fa, fb, rtol=0, atol=1e-9)
         np.testing.assert_allclose(ua, ub, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-5)
+        # float32 logits' rounding, magnified by the posterior calibration's gain (a temperature T: 1 / T)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-5 * max(1.0, d.calibration.gain))
     if scaler == "zscore_clip":
         assert float(np.abs(ua).max()) <= 0.5
 

@@ -66,7 +66,9 @@ def test_export_checkpoint_equals_checkpoint(tmp_path, tiny_checkpoint):
     assert l_ts.dtype == torch.float32 and l_ox.dtype == torch.float32
     assert torch.equal(l_ts, ref_l)
     assert torch.allclose(l_ox, ref_l, rtol=0, atol=1e-5)
-    assert torch.allclose(p_ox, torch.softmax(ref_l, -1), rtol=0, atol=1e-6)
+    assert d.calibration.kind == "temperature"  # the posteriors are the calibrated ones diagnose() returns
+    assert torch.allclose(p_ox, torch.softmax(d.calibrated(ref_l), -1).float(), rtol=0, atol=1e-6)
+    assert torch.allclose(p_ts, torch.softmax(d.calibrated(ref_l), -1).float(), rtol=0, atol=1e-6)
 
 
 def test_onnx_batch_is_dynamic(tmp_path, exported_path):

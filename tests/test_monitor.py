@@ -68,12 +68,13 @@ def monitor_cfg(overrides: list):
 
 
 def batched_posteriors(diagnoser, robot, joints, spec: FaultSpec, hz: float, traj=None) -> np.ndarray:
-    """The same scenario evaluated batched, with the package's stages."""
+    """The same scenario evaluated batched, with the package's stages (the diagnoser's posterior
+    calibration included: a trained checkpoint's temperature; the study's network has none)."""
     traj = traj or make_trajectory("linear")
     t, q = traj.sample(hz)
     mask = joint_mask(joints, robot.dof).expand(t.shape[0], robot.dof)
     X = get_features(diagnoser.feature)(robot.fk(inject(q, t, mask, spec)))  # the stages by hand, not the plant
-    return torch.softmax(diagnoser.logits(X), -1).to(torch.float64).numpy()
+    return torch.softmax(diagnoser.calibrated(diagnoser.logits(X)), -1).to(torch.float64).numpy()
 
 
 def stream(diag, robot, joints, spec, hz=200.0, params=DecisionParams(), traj=None):

@@ -87,6 +87,9 @@ class TrainConfig(ScenarioConfig):
     resume: Optional[str] = None  # path to a last.pt to continue
     overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
     tag: str = ""  # a free label (the protocol's name in experiments/), carried into metrics.json
+    # the posteriors' calibration fitted on the validation split at the end (not robot.calibration, the arm's
+    # kinematic one): null: temperature for task=fault_class, none otherwise | temperature | vector | none
+    posterior_calibration: Optional[str] = None
 
 
 @dataclass
@@ -104,6 +107,7 @@ class EvalConfig(ScenarioConfig):
     window: int = 1  # samples a decision sees: the causal window k-window+1..k of one motion; scored where it is full
     baseline: BaselineOptions = field(default_factory=lambda: BaselineOptions())  # checkpoint=bayes / ls options
     figures: bool = True
+    tensorboard: bool = False  # the figures (reliability diagram, confusion matrix, ROC) also as TensorBoard images in tensorboard/
     overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
 
 
@@ -141,6 +145,7 @@ def register_schema() -> None:
     """Store every schema (entry points and component options) in Hydra's ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
+    from ur10fd.config.commission import CommissionConfig
     from ur10fd.config.components import register_components
     from ur10fd.config.monitor import MonitorConfig
 
@@ -151,6 +156,7 @@ def register_schema() -> None:
     cs.store(name="eval_schema", node=EvalConfig)
     cs.store(name="monitor_schema", node=MonitorConfig)
     cs.store(name="export_schema", node=ExportConfig)
+    cs.store(name="commission_schema", node=CommissionConfig)
     register_components()
 
 
@@ -207,6 +213,7 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "trainer.log_every": (lambda v: v >= 1, "an integer >= 1"),
     "trainer.threads": (lambda v: 0 <= v <= 1024, "an integer in 0..1024 (0: torch's default)"),
     "trainer.checkpoint_every": (lambda v: v >= 1, "an integer >= 1"),
+    "posterior_calibration": _one_of("temperature", "vector", "none"),  # null: by task (ur10fd.learn.posterior_calibration)
     "split": _one_of("all", "test"),
     "which": _one_of("best", "last"),
     "opset": (lambda v: 9 <= v <= 21, "an ONNX opset in 9..21"),
@@ -239,9 +246,13 @@ def validate(cfg: DictConfig | dict) -> None:
     problem raises a one-line ``ValueError`` naming the key."""
     from ur10fd.config.build import build_learner, build_scenario, check_memory, data_plan
     from ur10fd.config.components import build
+    from ur10fd.learn.posterior_calibration import resolve_kind
 
     c = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     check_keys(c)
+    task = c.get("task")
+    resolve_kind(c.get("posterior_calibration"), task.get("name", "fault_class") if isinstance(task, DictConfig) else
+                 str(task or "fault_class"))  # a calibration the task cannot have: one line, before any work
     if c.data.train_fraction + c.data.val_fraction >= 1:
         raise ValueError(f"data.train_fraction + data.val_fraction = {c.data.train_fraction + c.data.val_fraction} "
                          "is not allowed: must leave a test split (< 1)")

@@ -6,7 +6,7 @@ A checkpoint is a plain dict of tensors and Python containers::
     model: {name, kwargs, in_features, n_classes, state}, optimizer: state,
     trainer: {best_val_loss, best_epoch, bad_epochs, history, best_model_state},
     rng: {torch, python, numpy, source}, config (plain dict), scaler (state dict),
-    feature_names, class_names, digest
+    feature_names, class_names, digest, calibration (optional)
 
 ``digest`` (format 2) is the SHA-256 of everything else (:func:`content_digest`), written by
 :func:`save_atomic` and verified by :func:`load`: ``torch.load`` does not check the zip's CRCs,
@@ -21,6 +21,13 @@ a per-sample ``fault_class`` model; for a sequence model or another task a mappi
 ``posteriors`` / ``joint_prob`` / ``offset_deg``).
 The scaler's state names its ``kind`` (``minmax``, ``zscore``); a state without one is min-max
 (every checkpoint written before the ``scaler/`` group).
+
+``calibration`` (a ``fault_class`` model's ``best.pt``): the posterior calibration fitted on the
+validation split at the end of training, a small versioned entry
+(:meth:`ur10fd.learn.posterior_calibration.PosteriorCalibration.to_entry`: ``version``, ``kind``
+temperature / vector / none, ``temperature``, ``scale`` / ``bias``, what it was fitted on),
+checked by :func:`load`; a checkpoint without one (written before it, a ``last.pt``) is served
+uncalibrated (``T = 1``), and :attr:`Diagnoser.calibration` says so.
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ import torch
 from ur10fd import _checks
 from ur10fd.learn.models import MAX_PARAMETERS, build_model, check_widths, nonfinite
 from ur10fd.learn.normalisation import SCALERS, Scaler, scaler_from_state
+from ur10fd.learn.posterior_calibration import PosteriorCalibration, uncalibrated
 
 #: 2: a content digest (``digest``) in every file; 1 (read still): none.
 FORMAT_VERSION = 2
@@ -303,6 +311,24 @@ def check_checkpoint(ckpt: dict, where: str = "checkpoint") -> None:
     _check_scaler(ckpt["scaler"], F, where)
     _check_optimizer(ckpt.get("optimizer"), spec["state"], param_names, where)
     _check_config(ckpt, where)
+    stored_calibration(ckpt, where)
+
+
+#: :attr:`Diagnoser.calibration`'s status for a checkpoint that stores none.
+NO_CALIBRATION = ("this checkpoint stores no posterior calibration (written before calibrations were fitted, a "
+                  "last.pt, or another task): served uncalibrated, T = 1")
+
+
+def stored_calibration(ckpt: dict, where: str = "checkpoint") -> PosteriorCalibration:
+    """The checkpoint's posterior calibration (its ``calibration`` entry, checked against the
+    model's outputs); none stored: uncalibrated (``T = 1``, status :data:`NO_CALIBRATION`)."""
+    entry = ckpt.get("calibration")
+    if entry is None:
+        return uncalibrated(NO_CALIBRATION)
+    try:
+        return PosteriorCalibration.from_entry(entry, int(ckpt["model"]["n_classes"]))
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}"[:400]) from None
 
 
 def _float_tensor(t, key: str, F: int, where: str) -> torch.Tensor:
@@ -521,7 +547,12 @@ class Diagnoser:
     the answers out; the diagnoser computes its own features (the nominal pose of residual
     features with :attr:`robot`, the trained arm, built on first use). ``task`` is the training
     config's task node (None: ``fault_class``); ``sequence``: a causal sequence model (it runs over
-    the whole motion at once, at the rate ``sample_hz`` it was trained at)."""
+    the whole motion at once, at the rate ``sample_hz`` it was trained at).
+
+    ``calibration`` (:class:`~ur10fd.learn.posterior_calibration.PosteriorCalibration`): the
+    posterior calibration of a ``fault_class`` model (temperature or vector scaling, fitted on
+    the validation split at training), applied by :meth:`diagnose`, :meth:`log_posteriors`
+    and :meth:`calibrated`; :meth:`logits` and :meth:`outputs` stay the network's raw outputs."""
 
     model: torch.nn.Module
     scaler: Scaler
@@ -537,6 +568,9 @@ class Diagnoser:
     sequence: bool = False  # a causal sequence model: (1, N, F) -> (1, N, C) over the whole motion
     sample_hz: Optional[float] = None  # the rate a sequence model was trained at (the config's freq)
     _task: Any = field(default=None, repr=False, compare=False)
+    #: the posterior calibration :meth:`diagnose` applies (a ``fault_class`` model's; none: T = 1,
+    #: its ``status`` says why: an old checkpoint, the exported network, calibration=none)
+    calibration: PosteriorCalibration = field(default_factory=lambda: uncalibrated("none given"))
 
     @property
     def task_kind(self):
@@ -632,6 +666,43 @@ class Diagnoser:
                              f"(a sequence model takes its training rate to within {100 * RATE_TOLERANCE:g} %): "
                              f"resample the log to {self.sample_hz:g} Hz or train at freq={rate:.4g}")
 
+    def calibrated(self, outputs: torch.Tensor) -> torch.Tensor:
+        """Raw outputs (N, C) (:meth:`logits`, :meth:`outputs`) -> the outputs :meth:`diagnose`
+        decodes: a ``fault_class`` model's calibrated logits (:attr:`calibration`; uncalibrated:
+        the outputs themselves), any other task's outputs as they are."""
+        return outputs if self.calibration.is_identity else self.calibration.apply(outputs)
+
+    @torch.no_grad()
+    def log_posteriors(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """(N, dof + 1) float64 calibrated class log-posteriors of a motion (a ``fault_class``
+        model, per-sample or sequence; log_softmax of :meth:`calibrated`, finite wherever the
+        network's outputs are), with every check of :meth:`diagnose`, a chunk at a time."""
+        self._needs_classes("log_posteriors")
+        q, P = self.check_inputs(q_cmd_rad, pose, t_s)
+        out = torch.empty((q.shape[0], len(self.class_names)), dtype=torch.float64)
+        for s, e, y in self._output_chunks(q, P):
+            out[s:e] = self.calibration.log_posteriors(y)
+        return out
+
+    @torch.no_grad()
+    def log_likelihood_ratios(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
+        """(N, dof + 1) float64 per-sample log-likelihood ratios of each class against class 0 (no
+        fault) from the calibrated posteriors, the training prior divided out
+        (:meth:`~ur10fd.learn.posterior_calibration.PosteriorCalibration.log_likelihood_ratios`);
+        column 0 is 0. A sequence model's posteriors already combine the samples before: its ratios
+        are not independent per sample."""
+        self._needs_classes("log_likelihood_ratios")
+        q, P = self.check_inputs(q_cmd_rad, pose, t_s)
+        out = torch.empty((q.shape[0], len(self.class_names)), dtype=torch.float64)
+        for s, e, y in self._output_chunks(q, P):
+            out[s:e] = self.calibration.log_likelihood_ratios(y)
+        return out
+
+    def _needs_classes(self, what: str) -> None:
+        if self.task_name != "fault_class":
+            raise ValueError(f"{self.source}: {what}() is a fault_class model's (class posteriors); this model's task "
+                             f"is {self.task_name}")
+
     @torch.no_grad()
     def outputs(self, q_cmd_rad, pose, t_s=None) -> torch.Tensor:
         """The model's raw outputs (N, C) float64 of a motion (logits, offsets: what the task's
@@ -649,7 +720,8 @@ class Diagnoser:
         or float64), ``t_s`` (N,) sample times in s (optional).
 
         A per-sample ``fault_class`` model (the study's) returns the posteriors, a (N, dof + 1)
-        float64 tensor, column 0 no fault, column j joint j faulty. Any other model returns a
+        float64 tensor, column 0 no fault, column j joint j faulty, calibrated by
+        :attr:`calibration` (the raw network outputs: :meth:`outputs`). Any other model returns a
         dict of float64 tensors under fixed names, those its task answers (:attr:`answers`):
         ``posteriors`` (N, dof + 1), ``joint_prob`` (N, dof: each joint's probability of being
         faulty), ``offset_deg`` (N, dof: true minus commanded angle, a lagging joint reads
@@ -667,14 +739,14 @@ class Diagnoser:
         if self.returns_posteriors:
             post = torch.empty((N, len(self.class_names)), dtype=torch.float64)
             for s, e, y in self._output_chunks(q, P):
-                post[s:e] = torch.softmax(y, dim=-1)
+                post[s:e] = torch.softmax(self.calibrated(y), dim=-1)
             return post
         task = self.task_kind
         widths = {k: v.shape[1] for k, v in task.decode(torch.zeros(1, len(self.class_names),
                                                                     dtype=torch.float64)).items()}
         res = {k: torch.empty((N, w), dtype=torch.float64) for k, w in widths.items()}
         for s, e, y in self._output_chunks(q, P):
-            for k, v in task.decode(y).items():
+            for k, v in task.decode(self.calibrated(y)).items():
                 res[k][s:e] = v
         return res
 
@@ -827,7 +899,8 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
         if list(order) != ["x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"]:
             raise ValueError(f"exported network {str(path)!r} has feature_order {order}; ur10fd serves pose_rpy only")
         model.eval()
-        return Diagnoser(model, scaler, "pose_rpy", list(meta.get("class_order") or []), None, str(path), "exported")
+        return Diagnoser(model, scaler, "pose_rpy", list(meta.get("class_order") or []), None, str(path), "exported",
+                         calibration=uncalibrated("the study's exported network carries no posterior calibration: T = 1"))
     ckpt = load(path, sha256=expected)
     where = f"checkpoint {str(path)!r}"
     model, scaler = rebuild_model(ckpt, which, where)
@@ -851,6 +924,10 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
     if task.n_outputs(dof) != spec_outputs(ckpt):
         raise ValueError(f"{where}: task={task.name} has {task.n_outputs(dof)} outputs for {dof} joints but the model "
                          f"has {spec_outputs(ckpt)}")
+    calibration = stored_calibration(ckpt, where)
+    if not calibration.is_identity and task.name != "fault_class":
+        raise ValueError(f"{where}: a {calibration.kind} posterior calibration is stored for a task={task.name} model; "
+                         "only a fault_class model's class posteriors are calibrated")
     sequence = bool(getattr(model, "sequence", False))
     hz = config.get("freq")
     if sequence and not (isinstance(hz, (int, float)) and not isinstance(hz, bool) and math.isfinite(hz) and hz > 0):
@@ -858,7 +935,8 @@ def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
                          f"got {hz!r}"[:300])
     return Diagnoser(model, scaler, feature, list(ckpt["class_names"]), config, str(path), "checkpoint",
                      dof, ckpt.get("config_unresolved"), task={"name": node} if isinstance(node, str) else node,
-                     sequence=sequence, sample_hz=float(hz) if sequence else None, _task=task)
+                     sequence=sequence, sample_hz=float(hz) if sequence else None, _task=task,
+                     calibration=calibration)
 
 
 def spec_outputs(ckpt: dict) -> int:

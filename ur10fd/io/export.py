@@ -18,7 +18,10 @@ not require grad: its outputs convert with ``.numpy()`` outside ``torch.no_grad(
 The graph is the checkpoint's own computation (:meth:`ur10fd.io.checkpoint.Diagnoser.logits`): scale
 in float64 with the training values, ``(f - offset) / scale`` (min-max: ``xmin`` and the span,
 clipped to [0, 1]; z-score: the mean and std, clipped to [-clip, clip] if the scaler clips), cast
-to the network's dtype, network, softmax.
+to the network's dtype, network, softmax; a ``fault_class`` checkpoint's posterior calibration
+(:attr:`Diagnoser.calibration`) is folded in too: ``logits`` stay the network's raw outputs,
+``posteriors`` are the calibrated ones :meth:`Diagnoser.diagnose` returns (computed in float64,
+given in the network's dtype), and ``export.json`` records it (``calibration``).
 """
 
 from __future__ import annotations
@@ -68,12 +71,24 @@ class DeployedDiagnoser(nn.Module):
         self.lo, self.hi = clip if clip is not None else (0.0, 0.0)
         self.model = diagnoser.model
         self.dtype = next(diagnoser.model.parameters()).dtype
+        cal = getattr(diagnoser, "calibration", None)  # the posterior calibration diagnose() applies
+        self.calibration = "none" if cal is None or cal.is_identity else cal.kind
+        if self.calibration == "temperature":
+            self.register_buffer("cal_temperature", torch.tensor(cal.temperature, dtype=torch.float64))
+        elif self.calibration == "vector":
+            self.register_buffer("cal_scale", torch.tensor(cal.scale, dtype=torch.float64))
+            self.register_buffer("cal_bias", torch.tensor(cal.bias, dtype=torch.float64))
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         u = (features.to(torch.float64) - self.offset) / self.scale
         if self.clip:
             u = u.clamp(self.lo, self.hi)
         logits = self.model(u.to(self.dtype))
+        if self.calibration == "temperature":
+            return logits, torch.softmax(logits.to(torch.float64) / self.cal_temperature, dim=-1).to(self.dtype)
+        if self.calibration == "vector":
+            z = self.cal_scale * torch.log_softmax(logits.to(torch.float64), dim=-1) + self.cal_bias
+            return logits, torch.softmax(z, dim=-1).to(self.dtype)
         return logits, torch.softmax(logits, dim=-1)
 
 
@@ -124,6 +139,7 @@ def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, sou
         "torchscript": str(ts_path), "onnx": str(onnx_path),
         "sha256": {"torchscript": file_sha256(ts_path), "onnx": file_sha256(onnx_path)}, "opset": int(opset),
         "scaler": _scaler_info(diagnoser.scaler),
+        "calibration": diagnoser.calibration.summary(),
     }
     if check_features is not None:
         info["check"] = verify(diagnoser, ts_path, onnx_path, check_features, sha256=info["sha256"])
@@ -258,7 +274,7 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor
     if bad.numel():
         raise ValueError(f"the checkpoint's own logits are not finite on {bad.numel()} of {X.shape[0]} check samples "
                          f"(sample {int(bad[0])} first); the files are written but cannot be verified")
-    ref_post = torch.softmax(ref_logits, -1)
+    ref_post = torch.softmax(diagnoser.calibrated(ref_logits), -1)
     dtype = ref_logits.dtype
     tol = (1e-12 if dtype == torch.float64 else 1e-5) * max(1.0, float(ref_logits.abs().max()))
     if sha256 is not None:

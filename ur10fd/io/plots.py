@@ -1,4 +1,5 @@
-"""Figures (matplotlib, headless): confusion matrix, one-vs-rest ROC curves, training curves."""
+"""Figures (matplotlib, headless): confusion matrix, one-vs-rest ROC curves, training curves,
+reliability diagram."""
 
 from __future__ import annotations
 
@@ -64,6 +65,38 @@ def curves_figure(history: Sequence[dict], best_epoch: Optional[int] = None, kep
     a2.set_xlabel("epoch")
     a2.set_ylabel("accuracy (%)")
     mark_epoch(fig, best_epoch, kept)
+    fig.tight_layout()
+    return fig
+
+
+def reliability_figure(curves: dict, title: str = "Reliability"):
+    """A reliability diagram: per confidence bin (``ur10fd.learn.metrics.reliability``'s ``bins``)
+    the accuracy against the mean confidence, its horizontal bar the bin's confidence range, one
+    line per entry of ``curves`` (label -> its reliability dict, e.g. ``calibrated`` and
+    ``uncalibrated``; the ECE in the legend), and the diagonal of perfect calibration."""
+    fig, ax = _plt().subplots(figsize=(5.0, 4.5))
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8, label="perfectly calibrated")
+    lows = [1.0]
+    for (label, rel), marker in zip(curves.items(), "os^dv"):
+        bins = rel.get("bins") or []
+        if not bins:
+            continue
+        conf = [b["confidence"] for b in bins]
+        acc = [b["accuracy"] for b in bins]
+        err = [[c - b["lo"] for c, b in zip(conf, bins)], [b["hi"] - c for c, b in zip(conf, bins)]]
+        ece = rel.get("ece")
+        text = f"{label} (ECE {100 * ece:.2f} %)" if isinstance(ece, float) and ece == ece else label
+        ax.errorbar(conf, acc, xerr=err, marker=marker, ms=4, lw=1.2, elinewidth=0.6, capsize=0, label=text)
+        lows.append(min(min(b["lo"] for b in bins), min(acc)))
+    lo = max(0.0, min(lows) - 0.02)
+    ax.set_xlim(lo, 1.0 + 0.005 * (1.0 - lo))
+    ax.set_ylim(lo, 1.0 + 0.005 * (1.0 - lo))
+    binning = next((r.get("binning") for r in curves.values()), "")
+    n_bins = next((r.get("n_bins") for r in curves.values()), "")
+    ax.set_xlabel("confidence (largest posterior); bar: the bin's range")
+    ax.set_ylabel("accuracy")
+    ax.set_title(f"{title} ({n_bins} {str(binning).replace('_', '-')} bins)")
+    ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     return fig
 

@@ -5,7 +5,15 @@ on the model's outputs, the targets ``task.targets_from`` the plant's samples). 
 is run over each whole run of a motion (every class, or with ``fault=multi`` every faulty-joint
 subset, one plant call each), causally from its first sample, and every sample is scored;
 ``split=test`` is its training run's held-out motions (or time blocks). ``window=`` (summing a
-per-sample classifier's posteriors) is the per-sample ``fault_class`` models' only."""
+per-sample classifier's posteriors) is the per-sample ``fault_class`` models' only.
+
+A ``fault_class`` model is scored on its calibrated posteriors (the checkpoint's posterior
+calibration, :mod:`ur10fd.learn.posterior_calibration`; applied per sample, before a window sums
+them); metrics.json adds their expected calibration error (``metrics.ece``, 15 equal-mass bins of
+the top-label confidence: :func:`ur10fd.learn.metrics.reliability`), the same of the network's
+uncalibrated posteriors (``ece_uncalibrated``, ``cross_entropy_uncalibrated``), the bins of both
+(``reliability``) and the calibration served (``calibration``); ``figures/reliability.png`` and,
+with ``tensorboard=true``, every figure as a TensorBoard image in ``tensorboard/evaluate``."""
 
 from __future__ import annotations
 
@@ -27,10 +35,12 @@ from ur10fd.config.schema import TrainConfig, check_keys, to_plain
 from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.io import plots
 from ur10fd.io.jsonio import write_json
+from ur10fd.io.tensorboard import TensorBoardRun
 from ur10fd.jobs.training import _per_class_auc
 from ur10fd.learn import windows
 from ur10fd.learn.data import plant_samples, run_masks, stratified_split
-from ur10fd.learn.metrics import roc_curves
+from ur10fd.learn.metrics import reliability, roc_curves
+from ur10fd.learn.posterior_calibration import nll
 from ur10fd.sim.faults import class_masks
 from ur10fd.sim.testsets import make_test_set
 
@@ -151,7 +161,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     else:
         task = build("task", scen.task)
     n_motions = len(motions)
-    rows = None
+    rows, raw = None, None  # raw: a classifier's uncalibrated outputs beside the calibrated ``logits``
     if cfg.split == "test" and not plain and diag.sequence:
         logits, Y, n_motions = _sequence_test_split(diag, scen, sc, task)
     elif cfg.split == "test" and not plain:
@@ -166,16 +176,21 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
                              torch.Generator().manual_seed(int(scen.seed)))
         y = torch.arange(robot.dof + 1).repeat_interleave(len(s) // (robot.dof + 1))
         _, _, idx = stratified_split(y, scen.data.train_fraction, scen.data.val_fraction, seed=scen.seed)
-        logits = windows.log_posteriors(diag.diagnose(s.q_cmd_rad[idx], s.pose[idx], s.t_s[idx]))
+        logits, raw = class_log_posteriors(diag, s.q_cmd_rad[idx], s.pose[idx], s.t_s[idx])
         Y = task.targets(s.mask[idx])
     else:
+        uncalibrated = []
         logits, Y, Q, rows = score_motions(diag, sc.plant(), motions, sc.sample_hz, cfg.window, int(scen.seed), task,
-                                           native_window=baseline)
+                                           native_window=baseline, uncalibrated=uncalibrated)
+        raw = torch.cat(uncalibrated) if uncalibrated else None
+    if raw is None and not plain and task.name == "fault_class":  # a model's raw outputs: calibrated here
+        raw, logits = logits, diag.calibrated(logits)
     if logits.shape[0] == 0:
         raise ValueError(f"window={cfg.window} is not allowed here: it is longer than every run "
                          f"(at freq={scen.freq:g} Hz), so no sample has a full window")
     check_finite_logits(logits, diag.source)
     m = task.scores(logits, Y)
+    calibration = calibration_scores(diag, task, logits, logits if raw is None else raw, Y, m)
     timing = by_time(task, logits, Y, rows, float(scen.onset_s)) if rows is not None else None
     names = task.output_names(robot.dof)
     classifier = task.name == "fault_class"
@@ -198,6 +213,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         "metrics": m,
         **task.named_scores(m, robot.dof),
         "class_names": names,
+        **calibration,
         **({} if cfg.split == "test" or Y.ndim != 1 or not classifier
            else {"by_conditioning": by_conditioning(robot, Q, logits, Y)}),
         **({} if timing is None else {"by_time": timing}),
@@ -207,13 +223,55 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         "output_dir": str(out_dir),
         "ur10fd_version": __version__,
     }
-    if cfg.figures and classifier:  # the confusion matrix and ROC curves are a classifier's
+    if (cfg.figures or cfg.tensorboard) and classifier:  # the confusion matrix and ROC curves are a classifier's
         fpr, tpr = roc_curves(logits, Y)
-        plots.save(plots.confusion_figure(m["confusion_matrix"], names, "Confusion matrix"), out_dir / "figures" / "confusion_matrix.png")
-        plots.save(plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr)), out_dir / "figures" / "roc.png")
+        figs = {"confusion_matrix": plots.confusion_figure(m["confusion_matrix"], names, "Confusion matrix"),
+                "roc": plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr))}
+        if "reliability" in calibration:
+            rel = calibration["reliability"]
+            figs["reliability"] = plots.reliability_figure({"calibrated": rel["calibrated"],
+                                                            "uncalibrated": rel["uncalibrated"]})
+        tb = TensorBoardRun(out_dir / "tensorboard", enabled=cfg.tensorboard, name="evaluate")
+        for tag, fig in figs.items():
+            tb.figure(f"figures/{tag}", fig)
+            if cfg.figures:
+                plots.save(fig, out_dir / "figures" / f"{tag}.png")
+            else:
+                plots.plt.close(fig)
+        tb.close()
     result["wall_time_s"] = time.perf_counter() - t0
     write_json(out_dir / "metrics.json", result)
     return result
+
+
+def class_log_posteriors(diag, q_cmd_rad, pose, t_s) -> tuple[torch.Tensor, torch.Tensor]:
+    """(calibrated, uncalibrated) per-sample log-posteriors (N, C) float64 of a per-sample
+    classifier, floored at :data:`ur10fd.learn.windows.LOG_FLOOR`: a checkpoint's calibration
+    applied to its raw outputs (the calibrated ones are :meth:`Diagnoser.diagnose`'s); a
+    baseline's or an uncalibrated model's posteriors, the same tensor twice."""
+    cal = getattr(diag, "calibration", None)
+    if cal is None or cal.is_identity:
+        lp = windows.log_posteriors(diag.diagnose(q_cmd_rad, pose, t_s))
+        return lp, lp
+    out = diag.outputs(q_cmd_rad, pose, t_s)
+    return windows.log_posteriors(cal.posteriors(out)), windows.log_posteriors(torch.softmax(out, dim=-1))
+
+
+def calibration_scores(diag, task, logits: torch.Tensor, raw: torch.Tensor, Y: torch.Tensor, m: dict) -> dict:
+    """A classifier's calibration scores: ``m`` gets ``ece`` (of the scored, calibrated
+    posteriors), ``ece_uncalibrated`` and ``cross_entropy_uncalibrated`` (of ``raw``, the
+    network's own); returns metrics.json's ``calibration`` (the one served: kind, temperature,
+    status) and ``reliability`` (both bin sets). Another task: ``{}``."""
+    if task.name != "fault_class" or Y.ndim != 1 or logits.shape[0] == 0:
+        return {}
+    rel = reliability(torch.softmax(logits.to(torch.float64), dim=-1), Y)
+    unc = reliability(torch.softmax(raw.to(torch.float64), dim=-1), Y)
+    m["ece"], m["ece_uncalibrated"] = rel["ece"], unc["ece"]
+    m["cross_entropy_uncalibrated"] = nll(raw, Y)
+    cal = getattr(diag, "calibration", None)
+    served = cal.summary() if cal is not None else {"kind": "none", "status": f"{diag.source}: a model-based baseline"}
+    return {"calibration": served,
+            "reliability": {"binning": rel["binning"], "n_bins": rel["n_bins"], "calibrated": rel, "uncalibrated": unc}}
 
 
 def _what(diag) -> str:
@@ -233,7 +291,7 @@ def _sequence_test_split(diag, scen: DictConfig, sc, task) -> tuple[torch.Tensor
 
 
 def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int, task,
-                  native_window: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+                  native_window: bool = False, uncalibrated: Optional[list] = None) -> tuple[torch.Tensor, torch.Tensor]:
     """Every class over every motion through the plant, one plant call and one diagnosis per
     (motion, class) run (a fault drawn ``per: motion`` holds for the run; a window never spans two): (log-posteriors (M, C) of the rows with a full window,
     targets (M,)). The plant's randomness is seeded by ``seed`` and the motion's index.
@@ -243,7 +301,11 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
     A model that is no per-sample classifier (a sequence model, another task): its raw outputs
     over each whole run (a sequence model causally from the run's first sample) and the task's
     targets (``targets_from`` the samples: masks and offsets), every sample; with a multi-joint
-    fault kind the runs are every faulty-joint subset it can draw (:func:`ur10fd.learn.data.run_masks`)."""
+    fault kind the runs are every faulty-joint subset it can draw (:func:`ur10fd.learn.data.run_masks`).
+
+    A per-sample classifier's log-posteriors are its calibrated ones (:func:`class_log_posteriors`);
+    ``uncalibrated`` (a list): the uncalibrated ones of the same rows are appended to it, run by run.
+    A model's raw outputs are returned as they are (the caller calibrates them)."""
     if not diag.returns_posteriors or (native_window and (task.name != "fault_class"
                                                           or run_masks(plant).shape[0] != plant.dof + 1)):
         return _score_outputs(diag, plant, motions, sample_hz, seed, task, window, answers=native_window)
@@ -253,11 +315,15 @@ def score_motions(diag, plant, motions, sample_hz: float, window: int, seed: int
         g = torch.Generator().manual_seed(seed * 1_000_003 + i)
         for c in range(masks.shape[0]):  # one plant call per run: a fault drawn per motion holds for the run
             s = plant.along(motion, sample_hz, masks[c:c + 1], g)
-            logp = windows.log_posteriors(diag.diagnose(s.q_cmd_rad, s.pose, s.t_s))
+            logp, logp_raw = class_log_posteriors(diag, s.q_cmd_rad, s.pose, s.t_s)
+            same = logp_raw is logp  # uncalibrated: one tensor
             if not native_window:
                 logp = windows.causal_window(logp, window)
+                logp_raw = logp if same else windows.causal_window(logp_raw, window)
             keep = windows.full_windows(len(s), window)
             out.append(logp[keep])
+            if uncalibrated is not None:
+                uncalibrated.append(logp_raw[keep])
             targets.append(task.targets(s.mask[keep]))
             q_kept.append(s.q_cmd_rad[keep])
             rows.add(s.t_s, keep)

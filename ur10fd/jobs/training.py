@@ -73,7 +73,9 @@ from ur10fd.learn.data import (
     run_masks,
     stratified_split,
 )
-from ur10fd.learn.metrics import posteriors, roc_curves
+from ur10fd.learn.metrics import posteriors, reliability, roc_curves
+from ur10fd.learn.posterior_calibration import PosteriorCalibration, nll, resolve_kind
+from ur10fd.learn.posterior_calibration import fit as fit_calibration
 from ur10fd.learn.normalisation import Scaler, scaler_from_state, scaler_kind
 from ur10fd.learn.sequences import (
     FixedWindows,
@@ -92,7 +94,7 @@ log = logging.getLogger("ur10fd.train")
 
 #: Keys a resumed run may change; everything else comes from the checkpoint. (``overwrite`` is
 #: about the run folder, not the run: it is the command's, never the checkpoint's.)
-RESUME_MUTABLE = ("trainer.", "resume", "overwrite")
+RESUME_MUTABLE = ("trainer.", "resume", "overwrite", "posterior_calibration")
 
 
 def resolve_resume(cfg: DictConfig, overrides: Sequence[str]) -> tuple[DictConfig, Optional[dict]]:
@@ -424,6 +426,7 @@ def finish(job: TrainingJob) -> dict:
         (logits_va, y_va), (logits_te, y_te) = _outputs(job, 1), _outputs(job, 2)
     names = task.output_names(dof)
     m_val, m_test = task.scores(logits_va, y_va), task.scores(logits_te, y_te)
+    calibrated = _calibrate(job, logits_va, y_va, logits_te, y_te, m_test)  # fault_class: fitted, in best.pt
     if job.seq is None:
         sizes = {"n_train": int(len(tr)), "n_val": int(len(va)), "n_test": int(len(te))}
     else:
@@ -437,8 +440,10 @@ def finish(job: TrainingJob) -> dict:
         **sizes,
         "class_names": names, "feature_names": list(saver.static["feature_names"]), "config": saver.plain_cfg,
         "output_dir": str(job.out_dir), "ur10fd_version": __version__,
+        **calibrated,
     }
-    _figures_and_tensorboard(cfg, job.tb, trainer, logits_te, y_te, m_val, m_test, names, job.out_dir, task)
+    _figures_and_tensorboard(cfg, job.tb, trainer, logits_te, y_te, m_val, m_test, names, job.out_dir, task,
+                             calibrated.get("reliability"))
     result["wall_time_s"] = time.perf_counter() - job.t0
     result["warnings"] = warn_chance_traps(cfg, sc, log, again=True)  # issue 21 item 7: said again at the end
     write_json(job.out_dir / "metrics.json", result)
@@ -446,6 +451,33 @@ def finish(job: TrainingJob) -> dict:
     log.info("stopped: %s", result["stop_reason"])
     log.info("finished: %s", closing_line(result, job.out_dir))
     return result
+
+
+def _calibrate(job: TrainingJob, logits_va, y_va, logits_te, y_te, m_test: dict) -> dict:
+    """A ``fault_class`` model's posterior calibration (``calibration=``; default temperature),
+    fitted on the validation split's outputs of the kept weights and written into ``best.pt``
+    (``last.pt`` keeps none: its weights are another epoch's); the test split's expected
+    calibration error with and without it into ``m_test`` (``ece``, ``ece_uncalibrated``), and
+    metrics.json's ``calibration`` and ``reliability`` (the test split's bins). Another task:
+    nothing (``{}``)."""
+    task = job.learner.task
+    kind = resolve_kind(job.cfg.get("posterior_calibration"), task.name)
+    if task.name != "fault_class":
+        return {}
+    cal: PosteriorCalibration = fit_calibration(kind, logits_va, y_va, fitted_on="the validation split")
+    job.saver.calibration = cal.to_entry()
+    job.saver.save("best")
+    log.info("posterior calibration: %s", cal.describe())
+    z = logits_te.detach().to(torch.float64)
+    zc = cal.apply(z)  # the calibrated logits: a vector scaling may move a decision, a temperature never
+    rel = reliability(torch.softmax(zc, dim=-1), y_te)
+    raw = reliability(torch.softmax(z, dim=-1), y_te)
+    m_test["ece"], m_test["ece_uncalibrated"] = rel["ece"], raw["ece"]
+    summary = cal.summary() | ({"test_cross_entropy": nll(zc, y_te),
+                                "test_accuracy": float((zc.argmax(-1) == y_te).double().mean())} if len(y_te) else {})
+    return {"calibration": summary,
+            "reliability": {"split": "test", "binning": rel["binning"], "n_bins": rel["n_bins"],
+                            "calibrated": rel, "uncalibrated": raw}}
 
 
 def _outputs(job: TrainingJob, part: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -559,6 +591,7 @@ class _Checkpoints:
         self.in_features = sc.features.dim_for(sc.robot.dof)
         self.trainer: Optional[Trainer] = None
         self.saved_epoch: Optional[int] = None  # the epoch of the last.pt this job wrote
+        self.calibration: Optional[dict] = None  # the kept weights' posterior calibration (best.pt's), once fitted
 
     def payload(self, which: str) -> dict:
         lr, tr = self.learner, self.trainer
@@ -570,7 +603,8 @@ class _Checkpoints:
                 "optimizer": lr.optimizer.state_dict(), "trainer": tr.state_dict(),
                 "scheduler": None if lr.scheduler is None else lr.scheduler.state_dict(),
                 "rng": checkpoint.rng_state(self.source.state_dict()), "config": self.plain_cfg,
-                "config_unresolved": self.source_cfg, "scaler": self.scaler.state_dict(), **self.static}
+                "config_unresolved": self.source_cfg, "scaler": self.scaler.state_dict(), **self.static,
+                **({"calibration": self.calibration} if which == "best" and self.calibration is not None else {})}
 
     def save(self, which: str) -> None:
         checkpoint.save_atomic(self.payload(which), self.dir / f"{which}.pt")
@@ -658,7 +692,7 @@ def _curves(history, task, trainer=None):
 
 
 def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, names, out_dir: Path,
-                             task=None) -> None:
+                             task=None, rel: Optional[dict] = None) -> None:
     if task is not None and task.name != "fault_class":
         _task_figures(cfg, tb, trainer, m_val, m_test, out_dir, task)
         return
@@ -667,6 +701,9 @@ def _figures_and_tensorboard(cfg, tb, trainer, logits_te, Y_te, m_val, m_test, n
         figs = {"confusion_matrix": plots.confusion_figure(m_test["confusion_matrix"], names, "Test confusion matrix"),
                 "roc": plots.roc_figure(fpr, tpr, names, _per_class_auc(fpr, tpr), "Test one-vs-rest ROC"),
                 "curves": plots.curves_figure(trainer.history, *_kept(trainer))}
+        if rel is not None:
+            figs["reliability"] = plots.reliability_figure({"calibrated": rel["calibrated"],
+                                                            "uncalibrated": rel["uncalibrated"]}, "Test reliability")
         for tag, fig in figs.items():
             tb.figure(f"figures/{tag}", fig, trainer.epoch)
             if cfg.trainer.figures:

@@ -175,3 +175,63 @@ def offset_metrics(pred_deg: torch.Tensor, true_deg: torch.Tensor) -> dict:
         "mae_faulty_deg": mean(err[faulty]),
         "mae_healthy_deg": mean(err[~faulty]),
     }
+
+
+# --------------------------------------------------------------------------------------------
+# Calibration of a classifier's posteriors: expected calibration error, reliability bins
+# --------------------------------------------------------------------------------------------
+#: The reliability bins of metrics.json's ``ece`` (equal-mass: each holds N / 15 samples, +-1).
+ECE_BINS = 15
+#: How ``ece``'s bins are cut: ``equal_mass`` (quantiles of the confidence) or ``equal_width``.
+ECE_BINNING = "equal_mass"
+
+
+def reliability(post: torch.Tensor, y: torch.Tensor, n_bins: int = ECE_BINS, binning: str = ECE_BINNING) -> dict:
+    """The top-label reliability of posteriors ``post`` (N, C) against labels ``y`` (N,): the
+    confidence ``max_c post`` and whether its argmax is right, in ``n_bins`` bins of the
+    confidence, and the expected calibration error ``ece = sum_b n_b / N |accuracy_b -
+    confidence_b|``.
+
+    ``binning``: ``equal_mass`` (default; the samples sorted by confidence, a stable sort, cut
+    into ``n_bins`` runs of N / n_bins samples, +-1: a well-trained classifier's confidences
+    crowd near 1, where equal-width bins would put nearly every sample into the last bin) or
+    ``equal_width`` (``[k / n_bins, (k + 1) / n_bins)``, the last closed). Returns ``ece``,
+    ``n_samples``, ``n_bins``, ``binning`` and ``bins``: per non-empty bin ``lo`` / ``hi`` (its
+    confidence range), ``n``, ``confidence`` (mean), ``accuracy``. N = 0: ``ece`` NaN, no bins."""
+    if binning not in ("equal_mass", "equal_width"):
+        raise ValueError(f"binning={binning!r} is not allowed: must be equal_mass or equal_width")
+    if isinstance(n_bins, bool) or not isinstance(n_bins, int) or n_bins < 1:
+        raise ValueError(f"n_bins must be an integer >= 1, got {n_bins!r}")
+    post = post.detach().to(torch.float64)
+    if post.ndim != 2 or y.shape != (post.shape[0],):
+        raise ValueError(f"posteriors must be (N, C) and labels (N,), got {tuple(post.shape)} and {tuple(y.shape)}")
+    if post.numel() and not bool(torch.isfinite(post).all()):
+        raise ValueError("the posteriors are not finite; refusing to score their calibration")
+    N = post.shape[0]
+    out = {"binning": binning, "n_bins": n_bins, "n_samples": int(N), "ece": float("nan"), "bins": []}
+    if N == 0:
+        return out
+    conf, pred = post.max(dim=-1)
+    right = (pred == y.to(pred.device)).to(torch.float64)
+    if binning == "equal_mass":
+        order = torch.sort(conf, stable=True).indices
+        groups = [g for g in torch.tensor_split(order, n_bins) if g.numel()]
+    else:
+        which = torch.clamp((conf * n_bins).floor().to(torch.int64), 0, n_bins - 1)
+        groups = [torch.nonzero(which == k).flatten() for k in range(n_bins)]
+        groups = [g for g in groups if g.numel()]
+    ece = 0.0
+    for g in groups:
+        c, r = conf[g], right[g]
+        mc, acc = float(c.mean()), float(r.mean())
+        ece += g.numel() / N * abs(acc - mc)
+        out["bins"].append({"lo": float(c.min()), "hi": float(c.max()), "n": int(g.numel()), "confidence": mc,
+                            "accuracy": acc})
+    out["ece"] = ece
+    return out
+
+
+def expected_calibration_error(post: torch.Tensor, y: torch.Tensor, n_bins: int = ECE_BINS,
+                               binning: str = ECE_BINNING) -> float:
+    """:func:`reliability`'s ``ece`` (top-label, ``n_bins`` bins, equal-mass by default)."""
+    return reliability(post, y, n_bins, binning)["ece"]

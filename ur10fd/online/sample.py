@@ -134,6 +134,8 @@ class SampleDiagnoser:
         if tuple(out.shape) != (1, self.n_classes):
             raise ValueError(f"{diagnoser.source}: the model has {out.shape[-1]} outputs but {self.n_classes} classes")
         np_dtype = np.float64 if self.dtype == torch.float64 else np.float32
+        cal = getattr(diagnoser, "calibration", None)  # the posterior calibration diagnose() applies
+        self._cal = None if cal is None or cal.is_identity else cal
         self._f = np.empty(self.n_features)
         self._u64 = np.empty(self.n_features)
         affine = _affine_scaler(diagnoser.scaler)
@@ -234,6 +236,8 @@ class SampleDiagnoser:
             if i < last:
                 self._act(h, self._tmp[i])
             x = h
+        if self._cal is not None:  # the calibrated logits (float64), as Diagnoser.diagnose
+            x = self._cal.numpy_apply(x)
         p = self._p
         np.subtract(x, x.max(), out=p)
         np.exp(p, out=p)
@@ -318,8 +322,12 @@ class SampleDiagnoser:
         Q = None if q_cmd is None else torch.from_numpy(np.asarray(q_cmd, dtype=np.float64))[None]
         X = self.features(P, N, Q, self.robot)
         U = self.diagnoser.scaler(X)
-        post = torch.softmax(self.diagnoser.model(U.to(self.dtype)), -1)[0]
+        post = torch.softmax(self._calibrated(self.diagnoser.model(U.to(self.dtype))), -1)[0]
         return post.numpy(), X[0].numpy(), U[0].numpy()
+
+    def _calibrated(self, outputs: torch.Tensor) -> torch.Tensor:
+        """The network's outputs with the diagnoser's posterior calibration applied (none: as they are)."""
+        return outputs if self._cal is None else self._cal.apply(outputs)
 
     def _check_robot(self) -> Optional[Robot]:
         if self.robot is not None:
@@ -338,8 +346,10 @@ class SampleDiagnoser:
         q, nominal, T = check_motion(robot, n)
         with torch.no_grad():
             X = self.features(T, nominal, q, robot)
-            ref = torch.softmax(self.diagnoser.model(self.diagnoser.scaler(X).to(self.dtype)), -1).to(torch.float64)
-        tol = 1e-12 if self.dtype == torch.float64 else 1e-5
+            ref = torch.softmax(self._calibrated(self.diagnoser.model(self.diagnoser.scaler(X).to(self.dtype))),
+                                -1).to(torch.float64)
+        # rounding of the logits reaches the posteriors magnified by the calibration's gain (1 / T)
+        tol = (1e-12 if self.dtype == torch.float64 else 1e-5) * max(1.0, self._cal.gain if self._cal else 1.0)
         err = 0.0
         for k in range(n):
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # an overflow: compared below

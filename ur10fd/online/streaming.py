@@ -56,8 +56,10 @@ class Decoder:
     in NumPy (softmax, sigmoid, the offsets as they are); another task kind through its own
     ``decode`` on a batch of one."""
 
-    def __init__(self, task, dof: int, n_outputs: int, names: tuple):
+    def __init__(self, task, dof: int, n_outputs: int, names: tuple, calibration=None):
         self.task, self.dof = task, dof
+        # a classifier's posterior calibration (Diagnoser.calibration), applied before the softmax
+        self._cal = None if calibration is None or calibration.is_identity else calibration
         self._o = np.empty(n_outputs)
         sizes = {"posteriors": dof + 1, "joint_prob": dof, "offset_deg": dof}
         self.out = {n: np.empty(sizes[n]) for n in ANSWERS if n in names}
@@ -81,7 +83,8 @@ class Decoder:
         if self._parts is None:
             o64 = self._o
             o64[:] = o
-            res = self.task.decode(torch.from_numpy(o64)[None])
+            o1 = torch.from_numpy(o64)[None]
+            res = self.task.decode(o1 if self._cal is None else self._cal.apply(o1))
             for n, buf in self.out.items():
                 buf[:] = res[n][0].to(torch.float64).numpy()
             return self.out
@@ -89,6 +92,8 @@ class Decoder:
         for name, sl, fn in self._parts:
             if fn is None:
                 self.out[name][:] = values[sl]
+            elif fn is _softmax and self._cal is not None:
+                fn(self._cal.apply_floats(values[sl]), self.out[name])
             else:
                 fn(values[sl], self.out[name])
         return self.out
@@ -142,7 +147,7 @@ class StreamDiagnoser(SampleDiagnoser):
         self._step = step if step is not None else TorchStep(model, self.sequence)
         self.stream = "torch" if isinstance(self._step, TorchStep) else "numpy"
         self.fast = self.fast_features and self.stream == "numpy"
-        self.decoder = Decoder(self.task, self.dof, self.n_outputs, self.answers)
+        self.decoder = Decoder(self.task, self.dof, self.n_outputs, self.answers, getattr(diagnoser, "calibration", None))
         if check:
             self._self_check()
         self.reset()
@@ -200,7 +205,7 @@ class StreamDiagnoser(SampleDiagnoser):
         """The batched reference: raw features (N, F) of one motion -> the task's answers (N, .)
         float64 (``Diagnoser.logits`` over the whole motion, decoded as ``Diagnoser.diagnose``)."""
         with torch.no_grad():
-            out = self.task.decode(self.diagnoser.logits(X).to(torch.float64))
+            out = self.task.decode(self.diagnoser.calibrated(self.diagnoser.logits(X).to(torch.float64)))
         return {n: out[n].to(torch.float64).numpy() for n in self.answers}
 
     def _self_check(self, n: int = 80) -> None:
@@ -216,9 +221,10 @@ class StreamDiagnoser(SampleDiagnoser):
             X = self.features(T, nominal, q, robot)
         ref = self.batched(X)
         # float32 rounding grows with the inputs: relative to the largest scaled feature of the check
-        # (joint_ls on the check's arbitrary pose errors reaches tens of standard deviations)
+        # (joint_ls on the check's arbitrary pose errors reaches tens of standard deviations), and
+        # with the posterior calibration's gain (a temperature T < 1 sharpens: 1 / T)
         scale = max(1.0, float(self.diagnoser.scaler(X).abs().max()))
-        tol = 1e-9 if self.dtype == torch.float64 else 1e-5 * scale
+        tol = (1e-9 if self.dtype == torch.float64 else 1e-5 * scale) * max(1.0, getattr(self.decoder._cal, "gain", 1.0))
         err = 0.0
         self.reset()
         for k in range(n):
