@@ -29,7 +29,7 @@ def test_readme_links_resolve():
 def test_readme_names_every_entry_point():
     readme = (REPO / "README.md").read_text()
     for cmd in ("python -m ur10fd.train", "python -m ur10fd.evaluate", "python -m ur10fd.monitor",
-                "python -m ur10fd.export", "python -m ur10fd.report", "python -m ur10fd.bench", "make reproduce",
+                "python -m ur10fd.export", "python -m ur10fd.commission", "python -m ur10fd.report", "python -m ur10fd.bench", "make reproduce",
                 "make test", "make train"):
         assert cmd in readme, cmd
 

@@ -14,7 +14,8 @@ PKG = Path(__file__).resolve().parent.parent / "ur10fd"
 
 #: Each layer may import only from layers of a lower rank (and its own); the entry points on top.
 RANK = {"registry": 0, "_checks": 0, "resources": 0, "sim": 1, "learn": 2, "io": 3, "online": 4, "config": 5,
-        "jobs": 6, "bench": 7, "train": 7, "evaluate": 7, "monitor": 7, "export": 7, "report": 7}
+        "jobs": 6, "bench": 7, "train": 7, "evaluate": 7, "monitor": 7, "export": 7, "report": 7,
+        "commission": 7}
 
 
 def _layer(module: str) -> str:

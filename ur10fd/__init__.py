@@ -28,6 +28,8 @@ _PUBLIC = {
     "scenario_dataset": "ur10fd.learn.data",
     "load_diagnoser": "ur10fd.io.checkpoint",
     "Diagnoser": "ur10fd.io.checkpoint",
+    "commission": "ur10fd.io.commissioning",
+    "load_commissioning": "ur10fd.io.commissioning",
 }
 
 __all__ = ["__version__", *_PUBLIC]
