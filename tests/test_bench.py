@@ -75,7 +75,7 @@ def test_two_job_sweep_with_submitit_local(tmp_path):
                         "freq=50,200", "trainer.tensorboard=false"],
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    summaries = list((tmp_path / "multirun").glob("*/*/summary.md"))
+    summaries = list((tmp_path / "multirun" / "train").glob("*/*/summary.md"))
     assert len(summaries) == 1, r.stdout + r.stderr
     sweep = summaries[0].parent
     jobs = sorted(p.parent for p in sweep.glob("*/metrics.json"))

@@ -492,14 +492,17 @@ def test_help_runs_without_the_checks_of_a_job(capsys):
     """--help prints the groups and exits 0, even for an entry point whose checkpoint= is required."""
     import ur10fd.monitor
 
-    argv = sys.argv
+    argv, root = sys.argv, logging.getLogger()
+    handlers, level = root.handlers[:], root.level
     sys.argv = ["ur10fd.monitor", "--help"]
     try:
         with pytest.raises(SystemExit) as e:
             ur10fd.monitor.main()
-    finally:
+    finally:  # Hydra's logging set-up points a handler at this test's captured stderr: take it off
         sys.argv = argv
         GlobalHydra.instance().clear()
+        root.handlers[:] = handlers
+        root.setLevel(level)
     out = capsys.readouterr().out
     assert e.value.code in (0, None) and "== Configuration groups ==" in out
     assert "fault: " in out and "_schema" not in out.split("== Config ==")[0]

@@ -203,6 +203,9 @@ def _unquoted_hint(text: str, reason: str) -> Optional[str]:
         return None
     chars = sorted({c for c in value if not (c.isascii() and (c.isalnum() or c in "/-_.+:$%*@?|\\"))})
     what = " and ".join(repr(c) for c in chars) if chars else "this value"
+    if any(not c.isprintable() for c in value):  # a line break or tab: no quoted form is one line
+        return (f"{text!r}: Hydra cannot read {what} in a value ({reason}): a value holds no line breaks or other "
+                "control characters; remove them")
     return (f"{text}: Hydra cannot read {what} in an unquoted value ({reason}): quote it, "
             f"{override_arg(key.lstrip('+~'), value)}")
 
