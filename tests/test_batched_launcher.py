@@ -108,6 +108,7 @@ def test_batched_last_pt_resumes_under_the_basic_launcher(sweeps, tmp_path):
     assert max_diff(finals["basic"]["model"]["state"], finals["batched"]["model"]["state"]) <= 1e-9
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_a_member_failing_at_setup_records_error_json_the_others_finish(tmp_path):
     r = cli(["-m", "freq=50,0.5", "seed=0", "trainer.max_epochs=2", *QUIET, "trainer.tensorboard=false",
              "hydra/launcher=batched", f"hydra.sweep.dir={tmp_path / 's'}"], tmp_path)

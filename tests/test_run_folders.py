@@ -88,6 +88,7 @@ def test_rerun_is_refused_in_one_line_and_leaves_the_run_intact(run_copy, tmp_pa
     assert not list(tmp_path.glob("run.prev-*"))
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_overwrite_moves_the_earlier_run_aside_whole(run_copy, tmp_path):
     (run_copy / "checkpoints" / ".best.pt.abc123.tmp").write_bytes(b"\0" * 10)
     before = {k: v for k, v in snapshot(run_copy).items() if not k.endswith(".tmp")}

@@ -152,6 +152,7 @@ def cli(args, cwd, timeout=240):
 
 
 # ---- D3: kill -9 --------------------------------------------------------------------------------
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_kill_9_of_the_sweep_ends_its_workers_and_none_writes_after_it(tmp_path, start):
     sweep = tmp_path / "s"
     proc = start(sweep)
@@ -189,6 +190,7 @@ def test_the_watchdog_ends_a_worker_where_there_is_no_parent_death_signal(tmp_pa
 
 
 # ---- D4: the sweep folder is held while any process of the sweep lives ----------------------------
+@pytest.mark.slow  # make test-all (CI): a long end-to-end check (kill -9 and the watchdog stay in make test)
 def test_a_sweep_folder_is_held_while_any_process_of_the_sweep_lives(tmp_path):
     """A launcher that holds a sweep folder and shares it with a worker, then dies (kill -9) while
     the worker lives on (as a worker without the parent-death signal would, before its watchdog
@@ -260,7 +262,7 @@ def test_a_rerun_with_overwrite_right_after_kill_9_never_mixes_with_the_killed_s
 
 
 # ---- D5: SIGTERM / SIGINT -----------------------------------------------------------------------
-@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143),
+@pytest.mark.parametrize("sig, status", [pytest.param(signal.SIGTERM, 143, marks=pytest.mark.slow),
                                          pytest.param(signal.SIGINT, 130, marks=pytest.mark.slow)], ids=["SIGTERM", "SIGINT"])
 def test_a_signal_reaches_every_worker_and_each_job_stops_as_alone(tmp_path, start, sig, status):
     sweep = tmp_path / "s"

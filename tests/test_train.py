@@ -233,6 +233,7 @@ def test_two_job_sweep_subprocess(tmp_path):
     assert (sweep / "summary.csv").read_text().count("\n") == 3
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_sweep_lists_failed_job_and_finishes_others(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     # freq=1 passes every check on the config and fails in its job: 5 samples a class cannot be split

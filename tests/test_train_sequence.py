@@ -239,6 +239,7 @@ def test_model_data_mismatch_is_one_line_before_any_work(args, message):
     assert "\n" not in str(err.value)
 
 
+@pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
 def test_cli_refusal_exits_2_before_any_work(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ur10fd.train", "model=gru"], cwd=tmp_path, capture_output=True,
                        text=True, env=dict(os.environ, PYTHONPATH=str(REPO)), timeout=120)
