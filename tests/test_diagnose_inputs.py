@@ -1,4 +1,4 @@
-"""Diagnoser.check_inputs and the chunked Diagnoser.diagnose / outputs on a user's motion.
+"""Diagnoser.check_inputs and the chunked Diagnoser.diagnose / outputs on a user's motion (issue 23 D10-D15).
 
 Chunking (``ur10fd.io.checkpoint.DIAGNOSE_CHUNK``) changes nothing beyond rounding: per-sample
 models, the shipped window model, a TCN, an edge-padded window model and a GRU (whose hidden state

@@ -506,3 +506,18 @@ def test_help_runs_without_the_checks_of_a_job(capsys):
     out = capsys.readouterr().out
     assert e.value.code in (0, None) and "== Configuration groups ==" in out
     assert "fault: " in out and "_schema" not in out.split("== Config ==")[0]
+
+
+@pytest.mark.slow  # make test-all (CI): a subprocess
+def test_the_batched_launcher_is_found_from_any_folder(tmp_path):
+    """Issue 23 D1: after an editable install, hydra/launcher=batched composes from a folder that is
+    not the repository's, without PYTHONPATH (it used to fail: Could not find 'hydra/launcher/batched')."""
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run([sys.executable, "-m", "ur10fd.train", "hydra/launcher=batched", "--cfg", "hydra"], cwd=tmp_path,
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    launcher = OmegaConf.create(r.stdout)["hydra"]["launcher"]
+    assert launcher["_target_"].endswith("ur10fd_batched_launcher.batched_launcher.BatchedLauncher")
