@@ -521,3 +521,14 @@ def test_the_batched_launcher_is_found_from_any_folder(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     launcher = OmegaConf.create(r.stdout)["hydra"]["launcher"]
     assert launcher["_target_"].endswith("ur10fd_batched_launcher.batched_launcher.BatchedLauncher")
+
+
+def test_an_info_flag_with_a_sweep_is_one_line(capsys):
+    """--cfg (or --info) with -m: Hydra raises a traceback; the preflight says it in one line."""
+    with pytest.raises(SystemExit) as e:
+        entry.preflight("ur10fd.train", ["-m", "seed=0,1", "--cfg", "job"], "train", None)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1
+    assert err.startswith("ur10fd.train: error: --cfg prints the config and runs nothing: give it without -m")
+    assert "python -m ur10fd.train seed=0,1 --cfg job" in err
+    entry.preflight("ur10fd.train", ["--cfg", "job"], "train", None)  # alone: Hydra answers it

@@ -1014,7 +1014,14 @@ def preflight(prog: str, args: list[str], config_name: str, check: Callable[[Dic
     each value. The first problem exits with status 2 and one line naming the key and what is
     allowed. ``--help``, ``--hydra-help``, ``--info`` and ``--cfg`` run no job: Hydra answers
     them without the checks (a required key such as ``checkpoint`` may be missing)."""
-    if any(a.split("=", 1)[0] in _INFO_FLAGS for a in args):
+    info = [a for a in args if a.split("=", 1)[0] in _INFO_FLAGS]
+    modes = [a for a in args if a in ("-m", "--multirun", "-r", "--run")]
+    if info and modes:  # Hydra raises a traceback for this pair
+        print(f"{prog}: error: {info[0]} prints the config and runs nothing: give it without {modes[0]} "
+              f"(e.g. {prog.replace('ur10fd.', 'python -m ur10fd.')} {' '.join(a for a in args if a not in modes)})",
+              file=sys.stderr)
+        sys.exit(2)
+    if info:
         return
     try:
         check_overrides(args, config_name, check)
