@@ -11,6 +11,9 @@ from ur10fd.config.compose import compose_config
 from ur10fd.jobs.report import load_runs, main as report_main
 from ur10fd.jobs.temporal_report import label, multifault_md, temporal_md
 
+#: make test-all (CI): the fixture trains two models and runs 12 evaluations (about 10 s)
+pytestmark = pytest.mark.slow
+
 QUIET = ["trainer.progress=none", "trainer.figures=false", "trainer.tensorboard=false"]
 NOISY = ["measurement=noisy", "measurement.position_mm=0.5", "measurement.orientation_deg=0.05"]
 SET = ["test_set=heldout_random", "test_motions=1", "freq=20", "figures=false"]
