@@ -84,7 +84,7 @@ def last_lines(log: Path, n: int) -> list[str]:
     return [ln.split(" - ", 1)[1] for ln in log.read_text().strip().splitlines()[-n:]]
 
 
-# ---- finished runs (shared) --------------------------------------------------------------------
+# ---- finished runs (one set per module) --------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     """A tiny run through the Hydra entry point that ran its 3 epochs (TensorBoard on)."""
@@ -207,9 +207,9 @@ def test_a_sweep_rerun_in_the_same_process_in_another_order_runs_every_job(tmp_p
 def test_a_refused_job_leaves_no_lock_in_the_folder_it_was_refused(tmp_path):
     sd = tmp_path / "sweep"
     # a fixed subdir: both jobs resolve to one folder; the second finds the first's result there
-    code, _, err = train_main(["-m", *QUIET, "seed=0,1", f"hydra.sweep.dir={sd}", "hydra.sweep.subdir=shared"])
+    code, _, err = train_main(["-m", *QUIET, "seed=0,1", f"hydra.sweep.dir={sd}", "hydra.sweep.subdir=one_folder"])
     assert code == 1, err[-2000:]
-    assert json.loads((sd / "shared" / "metrics.json").read_text())["config"]["seed"] == 0
+    assert json.loads((sd / "one_folder" / "metrics.json").read_text())["config"]["seed"] == 0
     rec = json.loads((sd / "refused" / "job1.json").read_text())
     assert rec["status"] == "refused" and "seed=1" in rec["overrides"] and "already holds" in rec["error"]
     assert "| refused |" in (sd / "summary.md").read_text()

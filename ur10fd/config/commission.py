@@ -5,14 +5,13 @@ that stop a job with one line naming the key and what is allowed."""
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from ur10fd.config.monitor import RecordingConfig
+from ur10fd.config.monitor import RecordingConfig, _fail, check_recording_formats
 from ur10fd.learn.commissioning import CommissioningOptions
 
 
@@ -52,12 +51,6 @@ class CommissionConfig:
     overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)
 
 
-def _fail(key: str, value: Any, allowed: str) -> None:
-    raise ValueError(f"{key}={value!r} is not allowed: must be {allowed}")
-
-
-def _num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def validate(cfg: DictConfig | dict) -> None:
@@ -86,18 +79,7 @@ def validate(cfg: DictConfig | dict) -> None:
     if not r.pose_log:
         raise ValueError("recording.pose_log is required: recording.pose_log=FILE (the tracker's poses of the marker, "
                          "its own file and clock)")
-    if r.delimiter not in ("auto", "comma", "space"):
-        _fail("recording.delimiter", r.delimiter, "one of auto, comma, space")
-    if r.pose_format not in ("rotvec", "quat_wxyz", "quat_xyzw"):
-        _fail("recording.pose_format", r.pose_format, "one of rotvec, quat_wxyz, quat_xyzw")
-    if r.position_unit not in ("m", "mm"):
-        _fail("recording.position_unit", r.position_unit, "one of m, mm")
-    if r.time_unit not in ("s", "ms", "us", "ns"):
-        _fail("recording.time_unit", r.time_unit, "one of s, ms, us, ns")
-    if not _num(r.gap_factor) or r.gap_factor <= 1:
-        _fail("recording.gap_factor", r.gap_factor, "a factor > 1 (median periods)")
-    if not 1 <= r.max_line_bytes <= 2 ** 30:
-        _fail("recording.max_line_bytes", r.max_line_bytes, "an integer in 1..2^30")
+    check_recording_formats(r)
     for key in ("tcp_offset", "base_offset"):
         if any(float(x) != 0.0 for x in r[key]):
             _fail(f"recording.{key}", list(r[key]), "identity (all 0): commissioning estimates the tracker's frame and "

@@ -104,6 +104,23 @@ def _num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+def check_recording_formats(r) -> None:
+    """The ``recording.*`` keys that say how a log is written (delimiter, pose format, units, gap
+    factor, line length): one line naming the first wrong one (the monitor's and commissioning's)."""
+    if r.delimiter not in ("auto", "comma", "space"):
+        _fail("recording.delimiter", r.delimiter, "one of auto, comma, space")
+    if r.pose_format not in ("rotvec", "quat_wxyz", "quat_xyzw"):
+        _fail("recording.pose_format", r.pose_format, "one of rotvec, quat_wxyz, quat_xyzw")
+    if r.position_unit not in ("m", "mm"):
+        _fail("recording.position_unit", r.position_unit, "one of m, mm")
+    if r.time_unit not in ("s", "ms", "us", "ns"):
+        _fail("recording.time_unit", r.time_unit, "one of s, ms, us, ns")
+    if not _num(r.gap_factor) or r.gap_factor <= 1:
+        _fail("recording.gap_factor", r.gap_factor, "a factor > 1 (median periods)")
+    if not 1 <= r.max_line_bytes <= 2 ** 30:
+        _fail("recording.max_line_bytes", r.max_line_bytes, "an integer in 1..2^30")
+
+
 def _validate_streams(c, r) -> None:
     """The pose keys and the two streams' keys (``recording.pose_log`` and its company)."""
     from ur10fd.io.robot_log import joint_prefix, pose_column_names
@@ -168,18 +185,7 @@ def validate(cfg: DictConfig | dict) -> None:
         _fail("log", c.log, "an existing log file (ur_rtde or RTDE client recording) or ROS 2 bag (a directory with "
                             "metadata.yaml, or a .mcap file)")
     r = c.recording
-    if r.delimiter not in ("auto", "comma", "space"):
-        _fail("recording.delimiter", r.delimiter, "one of auto, comma, space")
-    if r.pose_format not in ("rotvec", "quat_wxyz", "quat_xyzw"):
-        _fail("recording.pose_format", r.pose_format, "one of rotvec, quat_wxyz, quat_xyzw")
-    if r.position_unit not in ("m", "mm"):
-        _fail("recording.position_unit", r.position_unit, "one of m, mm")
-    if r.time_unit not in ("s", "ms", "us", "ns"):
-        _fail("recording.time_unit", r.time_unit, "one of s, ms, us, ns")
-    if not _num(r.gap_factor) or r.gap_factor <= 1:
-        _fail("recording.gap_factor", r.gap_factor, "a factor > 1 (median periods)")
-    if not 1 <= r.max_line_bytes <= 2 ** 30:
-        _fail("recording.max_line_bytes", r.max_line_bytes, "an integer in 1..2^30")
+    check_recording_formats(r)
     for key in ("tcp_offset", "base_offset"):
         v = list(r[key])
         if len(v) != 6 or not all(_num(x) for x in v):

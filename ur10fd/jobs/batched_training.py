@@ -49,6 +49,7 @@ from ur10fd.learn.batched import (
 )
 from ur10fd.learn.data import FixedBatches
 from ur10fd.learn.models import FeedForward
+from ur10fd.jobs.entry import SignalHandlers
 
 log = logging.getLogger("ur10fd.train")
 
@@ -665,13 +666,11 @@ def run_in_worker(indices, configs, hydra_context, task_function, options):
     return out
 
 
-class SweepSignals:
+class SweepSignals(SignalHandlers):
     """SIGTERM / SIGINT in the launcher's process: recorded (:attr:`signum`) and, inside
     :meth:`forwarding`, passed on to every worker process that joined the sweep (each signal once
     to each worker: a second signal makes the workers abort at once, as a second signal does to a
     job alone), and noted in the sweep's lock for a worker not yet started or between tasks."""
-
-    SIGNALS = (signal.SIGTERM, signal.SIGINT)
 
     def __init__(self, sweep_dir: Optional[str] = None) -> None:
         self.sweep_dir = sweep_dir
@@ -685,17 +684,6 @@ class SweepSignals:
     @property
     def signum(self) -> Optional[int]:
         return self.received[0] if self.received else None
-
-    def install(self) -> "SweepSignals":
-        if threading.current_thread() is threading.main_thread():
-            for s in self.SIGNALS:
-                self._previous[s] = signal.signal(s, self._handle)
-        return self
-
-    def restore(self) -> None:
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
-        self._previous.clear()
 
     def _handle(self, signum: int, frame) -> None:
         self.received.append(signum)

@@ -631,21 +631,15 @@ class Interrupted(BaseException):
         self.resume_epoch: Optional[int] = None
 
 
-class JobSignals:
-    """SIGTERM / SIGINT for one job: a signal raises :class:`Interrupted` at once, except inside
-    :meth:`deferred` where it only sets :attr:`signum` (the trainer asks :meth:`requested` at each
-    epoch boundary); a second signal always raises. While :attr:`closing`, signals are ignored."""
+class SignalHandlers:
+    """SIGTERM / SIGINT routed to ``self._handle`` from the main thread (:meth:`install`), the
+    previous handlers put back by :meth:`restore`; a job's (:class:`JobSignals`) and a sweep
+    launcher's (``ur10fd.jobs.batched_training.SweepSignals``)."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
+    _previous: dict
 
-    def __init__(self) -> None:
-        self.signum: Optional[int] = None
-        self.closing = False
-        self._defer = 0
-        self._prelude = False
-        self._previous: dict = {}
-
-    def install(self) -> "JobSignals":
+    def install(self):
         if threading.current_thread() is threading.main_thread():
             for s in self.SIGNALS:
                 self._previous[s] = signal.signal(s, self._handle)
@@ -655,6 +649,22 @@ class JobSignals:
         for s, handler in self._previous.items():
             signal.signal(s, handler)
         self._previous.clear()
+
+    def _handle(self, signum: int, frame) -> None:
+        raise NotImplementedError
+
+
+class JobSignals(SignalHandlers):
+    """SIGTERM / SIGINT for one job: a signal raises :class:`Interrupted` at once, except inside
+    :meth:`deferred` where it only sets :attr:`signum` (the trainer asks :meth:`requested` at each
+    epoch boundary); a second signal always raises. While :attr:`closing`, signals are ignored."""
+
+    def __init__(self) -> None:
+        self.signum: Optional[int] = None
+        self.closing = False
+        self._defer = 0
+        self._prelude = False
+        self._previous: dict = {}
 
     def _handle(self, signum: int, frame) -> None:
         if self.closing:
