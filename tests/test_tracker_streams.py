@@ -104,27 +104,31 @@ def smooth_streams(tmp_path, robot, joints_hz=125.0, tracker_hz=120.0, offset_s=
 
 
 # ---- interpolation ---------------------------------------------------------------------------------------------
-def test_interpolation_is_exact_to_the_linear_bound_on_a_smooth_motion(tmp_path, robot):
-    """Joints at 125 Hz interpolated at a 120 Hz tracker's times: each joint within h^2/8 max|q''|
-    (h = 8 ms, |q''| <= a w^2) of the motion itself, and not far below it (the error is the
-    interpolation's, not zero); on a joint sample's own time, that sample exactly. The tracker's
-    poses map back onto the FK of the interpolated joints to the bound's size in position."""
+def test_interpolation_is_exact_to_the_cubic_bound_on_a_smooth_motion(tmp_path, robot):
+    """Joints at 125 Hz interpolated at a 120 Hz tracker's times: each joint within the cubic
+    Hermite's bound (ur10fd.sim.interpolation: ``(8/81) h^3 max|q^(3)| + h^4/384 max|q^(4)|``,
+    ``|q^(n)| <= a w^n``) of the motion itself, far below the linear rule's ``h^2/8 max|q''|``
+    (which a linear interpolation does reach); on a joint sample's own time, that sample exactly.
+    The tracker's poses map back onto the FK of the interpolated joints to the bound's size."""
     hz = 125.0
+    h = 1 / hz
     jp, tp, t_j, t_r = smooth_streams(tmp_path, robot, joints_hz=hz)
     rec = read_log(jp, fmt(tp), robot=robot)
     assert isinstance(rec, TrackedLog) and len(rec) == len(t_r)  # every tracker sample inside the joints' span
     t = rec.t_s.numpy() - T0
     err = np.abs(rec.q_cmd_rad.numpy() - smooth_q(t)).max(0)
-    bound = (1 / hz) ** 2 / 8 * AMP * OMEGA ** 2
+    bound = 8 / 81 * h ** 3 * AMP * OMEGA ** 3 + h ** 4 / 384 * AMP * OMEGA ** 4
+    linear = h ** 2 / 8 * AMP * OMEGA ** 2
     assert np.all(err <= bound + 1e-12), (err, bound)
-    assert np.all(err >= 0.3 * bound), (err, bound)  # the bound is the error's size: a cruder rule fails above
-    # nearest-sample "interpolation" would be h/2 a w off: ~100 times the bound
-    assert np.all(bound < 0.05 * (0.5 / hz) * AMP * OMEGA)
+    assert np.all(bound < 0.1 * linear)  # the cubic bound is a tenth of the linear one here ...
+    lin = np.interp(t, t_j, smooth_q(t_j)[:, 5])  # ... and the linear rule does reach its own
+    assert np.abs(lin - smooth_q(t)[:, 5]).max() > 0.3 * linear[5] > err[5]
     # a time on a joint sample takes that sample exactly
     q, qd, status = interpolate_joints(t_j, smooth_q(t_j), t_j[[0, 7, -1]])
     assert np.array_equal(q, smooth_q(t_j)[[0, 7, -1]]) and np.all(status == KEPT)
-    assert np.allclose(rec.qd_rad_s.numpy(), AMP * OMEGA * np.cos(OMEGA * t[:, None] + PHASE), atol=(1 / hz) * (
-        AMP * OMEGA ** 2).max())  # the step's slope: the velocity to within h max|q''|
+    # the velocity: the Hermite's derivative, within its tangents' error h^2/3 max|q^(3)| and its own O(h^2)
+    assert np.allclose(rec.qd_rad_s.numpy(), AMP * OMEGA * np.cos(OMEGA * t[:, None] + PHASE),
+                       atol=(h ** 2 * AMP * OMEGA ** 3).max())
     # the poses: the tracker's, mapped to base -> tool0, against the FK of the interpolated joints
     d = torch.linalg.vector_norm(robot.fk(rec.q_cmd_rad)[:, :3, 3] - rec.pose[:, :3, 3], dim=-1)
     assert float(d.max()) < 1.5 * 1.3 * bound.sum() + 1e-9  # reach x the joints' errors, summed

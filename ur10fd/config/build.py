@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Optional
 
 import torch
@@ -33,6 +34,9 @@ class Scenario:
     measurement: Measurement
     features: FeatureKind
     sample_hz: float
+    #: the config's ``commissioning`` file read (:class:`ur10fd.io.commissioning.CommissioningFile`);
+    #: ``robot`` is then its commissioned arm
+    commissioning: Any = None
 
     def plant(self, pose_dtype: torch.dtype = torch.float64) -> Plant:
         return Plant(self.robot, self.fault, self.measurement, pose_dtype)
@@ -57,17 +61,55 @@ def build_robot(node: DictConfig | dict) -> Robot:
         raise ValueError(f"robot.urdf={node['urdf']!r}: {exc}") from None
 
 
+def build_commissioning(cfg: DictConfig):
+    """The config's ``commissioning`` file read and checked against its ``robot`` (None without one):
+    the same UR model, and with ``robot.calibration`` a calibration the commissioning started from
+    (or made); one line otherwise."""
+    path = cfg.get("commissioning")
+    if not path:
+        return None
+    from ur10fd.io.commissioning import CommissioningFileError, check_commissioning_robot, load_commissioning
+
+    try:
+        cf = load_commissioning(path)
+        robot = build_robot(cfg.robot)
+        check_commissioning_robot(cf, robot if cfg.robot.get("calibration") else robot.name)
+    except CommissioningFileError as exc:
+        raise ValueError(f"commissioning={path!r}: {exc.reason}") from None
+    return cf
+
+
+def build_arm(cfg: DictConfig, cf=None) -> Robot:
+    """The arm a config describes: ``robot`` (with its ``robot.calibration``), or the commissioned
+    arm of its ``commissioning`` file (``cf``, read by :func:`build_commissioning`)."""
+    if cf is None:
+        return build_robot(cfg.robot)
+    return _commissioned(str(Path(cf.source).resolve()), cf.kinematics_hash, cf)
+
+
+def _commissioned(path: str, kinematics_hash: str, cf) -> Robot:
+    key = (path, kinematics_hash)
+    if key not in _COMMISSIONED:
+        _COMMISSIONED.clear()  # one commissioned arm at a time: a process rarely serves two
+        _COMMISSIONED[key] = cf.commissioned_robot()
+    return _COMMISSIONED[key]
+
+
+_COMMISSIONED: dict = {}
+
+
 def build_scenario(cfg: DictConfig, own_motion: bool = True) -> Scenario:
-    """The scenario of a config (``robot``, ``trajectory``, ``fault``, ``measurement``,
-    ``features``, ``freq``)."""
-    robot = build_robot(cfg.robot)
+    """The scenario of a config (``robot`` or its ``commissioning``'s arm, ``trajectory``,
+    ``fault``, ``measurement``, ``features``, ``freq``)."""
+    cf = build_commissioning(cfg)
+    robot = build_arm(cfg, cf)
     traj = build("trajectory", cfg.trajectory, robot=robot)
     if traj.dof != robot.dof:
         raise ValueError(f"trajectory has {traj.dof} joints but robot {cfg.robot.urdf!r} has {robot.dof}: give "
                          f"trajectory.start_deg and end_deg {robot.dof} values each, or a motion made for the arm "
                          "with features that work across motions (trajectory=random features=residual)")
     sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
-                  build("features", cfg.features), float(cfg.freq))
+                  build("features", cfg.features), float(cfg.freq), cf)
     check_meaningful(sc, cfg, own_motion)
     return sc
 
@@ -382,8 +424,6 @@ def check_fault_knobs(cfg: DictConfig) -> None:
 def absolute_paths(cfg: DictConfig) -> None:
     """File paths of a config (``robot.urdf`` when it names a file, ``robot.calibration``, ``trajectory.path``) made
     absolute, so a checkpoint still finds them from another working folder."""
-    from pathlib import Path
-
     from ur10fd.sim.robot import shipped_robots
 
     urdf = cfg.robot.get("urdf")
@@ -392,6 +432,9 @@ def absolute_paths(cfg: DictConfig) -> None:
     calibration = cfg.robot.get("calibration")
     if calibration and Path(calibration).is_file():
         cfg.robot.calibration = str(Path(calibration).resolve())
+    commissioning = cfg.get("commissioning")
+    if commissioning and Path(commissioning).is_file():
+        cfg.commissioning = str(Path(commissioning).resolve())
     path = cfg.trajectory.get("path")
     if path and Path(path).is_file():
         cfg.trajectory.path = str(Path(path).resolve())

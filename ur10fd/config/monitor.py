@@ -192,6 +192,13 @@ def validate(cfg: DictConfig | dict) -> None:
             _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
     bag_options(r.bag)
     _validate_streams(c, r)
+    if c.get("commissioning") and r.pose_log is not None:
+        given = [f"recording.{k}" for k in ("base_offset", "tcp_offset") if any(float(x) != 0 for x in r[k])]
+        given += ["recording.time_offset_s"] if float(r.time_offset_s) != 0 else []
+        if given:
+            raise ValueError(f"{given[0]}= is not allowed with commissioning={c.commissioning}: the commissioning sets "
+                             "the tracker's frame (base_offset), the marker (tcp_offset) and the clock (time_offset_s); "
+                             "drop it, or drop commissioning=")
     DecisionParams.from_config(c.decision)
     JointParams.from_config(c.decision)
     if c.live_every < 1:

@@ -37,6 +37,9 @@ class ScenarioConfig:
     onset_s: float = 0.0  # the fault acts from this time on, s
     seed: int = 0  # initialisation, split, batch order, measurement noise
     memory_budget_gb: Optional[float] = None  # a job needing more memory is refused before it starts (null: half the machine's)
+    # evaluate / monitor: a commissioning.yaml (python -m ur10fd.commission): the arm is the commissioned one (its
+    # kinematics replace robot's), a tracker's file (recording.pose_log) is mapped by its registration, marker and clock
+    commissioning: Optional[str] = None
     robot: Any = MISSING
     trajectory: Any = MISSING
     fault: Any = MISSING
@@ -190,6 +193,8 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "memory_budget_gb": (_gt0, "null (half the machine's memory) or a size > 0 GB"),
     "robot.calibration": (_readable_file, "null (the nominal model) or a readable file: a UR arm's kinematics: YAML "
                                           "(ur_calibration's), for robot.urdf a shipped UR arm"),
+    "commissioning": (_readable_file, "null (no commissioning) or a readable commissioning.yaml (python -m "
+                                      "ur10fd.commission writes one)"),
     "optim.schedule": _one_of("none", "cosine"),
     "optim.perf": _one_of("sample", "element"),
     "optim.min_lr_ratio": (lambda v: 0 < v <= 1, "a ratio in (0, 1]"),
@@ -262,6 +267,10 @@ def validate(cfg: DictConfig | dict) -> None:
         if not Path(c.resume).is_file():
             raise ValueError(f"resume={c.resume!r} is not allowed: must be an existing checkpoint file (…/checkpoints/last.pt)")
         return  # the run continues with its checkpoint's config, checked when it is loaded
+    if c.get("commissioning"):
+        raise ValueError(f"commissioning={c.commissioning!r} is not allowed for training: a model trained on the nominal "
+                         "arm serves a commissioned one (give commissioning= to evaluate or monitor); to train on an "
+                         "arm's own kinematics give robot.calibration=")
     sc = build_scenario(c)
     if c.data.fresh_motions and (c.data.source != "on_the_fly" or not hasattr(sc.trajectory, "resample")):
         raise ValueError("data.fresh_motions=true is not allowed here: it needs data.source=on_the_fly and a trajectory "

@@ -883,10 +883,39 @@ def _refuse_deployment_file(path: Path, key: str) -> None:
                      "model) it was exported from")
 
 
-def load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
+def load_diagnoser(path: str | Path, which: str = "best", commissioning=None) -> Diagnoser:
     """A ur10fd checkpoint (``.pt``), the study's exported-network JSON, or a shipped model by name
     (``"study"``, its file's SHA-256 verified), as a :class:`Diagnoser`; every check of :func:`load`
-    (or of :func:`ur10fd.learn.models.load_exported_bpnn`) first, one-line ``ValueError``."""
+    (or of :func:`ur10fd.learn.models.load_exported_bpnn`) first, one-line ``ValueError``.
+
+    ``commissioning``: a ``commissioning.yaml`` (a path or a loaded
+    :class:`~ur10fd.io.commissioning.CommissioningFile`) of an arm of the model's own UR model: the
+    diagnoser serves that arm (:attr:`Diagnoser.robot` its commissioned kinematics, the nominal
+    poses its features need that arm's FK); map a tracker's poses with the file's
+    ``base_tool0(T)`` and its clock with ``robot_time(t)`` before :meth:`Diagnoser.diagnose`."""
+    diag = _load_diagnoser(path, which)
+    if commissioning is not None:
+        diag.robot = commissioned_arm(commissioning, diag)
+    return diag
+
+
+def commissioned_arm(commissioning, diag: "Diagnoser"):
+    """The commissioned arm of ``commissioning`` (a path or a loaded file) for ``diag``: refused in one
+    line unless it is the same UR model the diagnoser was trained on."""
+    from ur10fd.io.commissioning import CommissioningFile, CommissioningFileError, load_commissioning
+
+    try:
+        cf = commissioning if isinstance(commissioning, CommissioningFile) else load_commissioning(commissioning)
+        if cf.robot != diag.robot.name or diag.robot.dof != 6:
+            raise CommissioningFileError(cf.source or "commissioning",
+                                         f"this is a {cf.robot}'s commissioning, but {diag.source} diagnoses a "
+                                         f"{diag.robot.name}")
+    except CommissioningFileError as exc:
+        raise ValueError(f"commissioning: {exc}") from None
+    return cf.commissioned_robot()
+
+
+def _load_diagnoser(path: str | Path, which: str = "best") -> Diagnoser:
     from ur10fd.resources import shipped_sha256
 
     path = resolve_checkpoint(path)

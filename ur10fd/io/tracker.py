@@ -19,14 +19,15 @@ recording.pose_log=tracker.csv`` reads the two streams and puts them on one time
 - **Clocks** (:func:`align`): ``recording.time_offset_s`` is how far the tracker's clock is ahead of
   the robot's: a pose stamped ``t`` by the tracker was taken at robot time ``t - time_offset_s``
   (default 0: one clock). Every time of the result is robot time.
-- **Alignment**: the joints are interpolated linearly at each tracker sample's robot time, between
+- **Alignment**: the joints are interpolated at each tracker sample's robot time by the cubic
+  Hermite commissioning fits with (:mod:`ur10fd.sim.interpolation`: three-point tangents), between
   the two joint samples around it. Never extrapolated, never across a gap of the joint stream (a
   step longer than ``recording.gap_factor`` of its median periods): such tracker samples are
   dropped, counted (before the joints' first sample, after their last, inside a gap) and said in a
   note (the monitor's warning and ``summary.json`` ``notes``). The tracker's own gaps stay gaps of
-  the result (no sample is made up; a sequence model's state restarts there). Linear
-  interpolation errs by at most ``h**2 / 8 * max|q''|`` (``h`` the joint period): 125 Hz and
-  5 rad/s^2, 4e-5 rad; 500 Hz, 2.5e-6 rad.
+  the result (no sample is made up; a sequence model's state restarts there). The interpolation
+  errs by at most ``(8/81) h**3 max|q^(3)| + h**4 / 384 max|q^(4)|`` (``h`` the joint period):
+  125 Hz and ``|q^(3)| <= 50 rad/s^3``, 2.5e-6 rad (linear: ``h**2 / 8 max|q''|``, 4e-5 rad at 5 rad/s^2).
 - **Frames**: ``T_base_tool0 = base_offset @ T_tracker_marker @ inverse(tcp_offset)`` with
   ``recording.base_offset`` the tracker's frame in the robot base and ``recording.tcp_offset`` the
   marker on ``tool0`` (pose vectors ``[x, y, z m, rx, ry, rz rad]``), until a commissioning file
@@ -85,6 +86,7 @@ from ur10fd.io.robot_log import (
     read_table,
 )
 from ur10fd.sim.faults import joint_mask
+from ur10fd.sim.interpolation import JointInterpolator
 from ur10fd.sim.plant import Plant
 from ur10fd.sim.rotations import invert_pose, matrix_to_rotvec, pose_vector_to_matrix, rotvec_to_matrix
 from ur10fd.sim.trajectory import Trajectory
@@ -366,25 +368,25 @@ def read_poses(path: str | Path, fmt=None) -> PoseStream:
 # --------------------------------------------------------------------------------------------
 def interpolate_joints(t_joint: np.ndarray, q_joint: np.ndarray, t: np.ndarray,
                        gap_after: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The joints at times ``t`` (N,) s, linear between the joint samples around each (``t_joint``
-    (M,) increasing, ``q_joint`` (M, dof)): ``(q (N, dof), qd (N, dof) the step's slope, status
-    (N,))``, status :data:`KEPT`, :data:`BEFORE` (before ``t_joint[0]``), :data:`AFTER` (after
-    ``t_joint[-1]``) or :data:`IN_GAP` (strictly inside a step ``i -> i+1`` with ``gap_after[i]``
-    True). A time on a joint sample takes it exactly; q and qd are NaN where status is not KEPT."""
+    """The joints at times ``t`` (N,) s between the joint samples around each (``t_joint`` (M,)
+    increasing, ``q_joint`` (M, dof)), by the cubic Hermite commissioning fits with
+    (:class:`ur10fd.sim.interpolation.JointInterpolator`): ``(q (N, dof), qd (N, dof) its
+    derivative, status (N,))``, status :data:`KEPT`, :data:`BEFORE` (before ``t_joint[0]``),
+    :data:`AFTER` (after ``t_joint[-1]``) or :data:`IN_GAP` (strictly inside a step ``i -> i+1``
+    with ``gap_after[i]`` True: the tangents never reach across it either). A time on a joint
+    sample takes it exactly; q and qd are NaN where status is not KEPT."""
     t_joint, q_joint, t = (np.asarray(a, dtype=np.float64) for a in (t_joint, q_joint, t))
     m = t_joint.shape[0]
-    i = np.clip(np.searchsorted(t_joint, t, side="right") - 1, 0, m - 2)
-    t0, t1 = t_joint[i], t_joint[i + 1]
-    w = (t - t0) / (t1 - t0)
+    gap_after = np.zeros(m - 1, dtype=bool) if gap_after is None else np.asarray(gap_after, dtype=bool)
+    ji = JointInterpolator(t_joint, q_joint, gap_after)
+    i = ji.index(t)
+    w = (t - t_joint[i]) / (t_joint[i + 1] - t_joint[i])
     status = np.full(t.shape, KEPT, dtype=np.int8)
     status[t < t_joint[0]] = BEFORE
     status[t > t_joint[-1]] = AFTER
-    if gap_after is not None:
-        inside = (status == KEPT) & (w > 0) & (w < 1) & np.asarray(gap_after, dtype=bool)[i]
-        status[inside] = IN_GAP
-    dq = q_joint[i + 1] - q_joint[i]
-    q = np.where((w == 1.0)[:, None], q_joint[i + 1], q_joint[i] + w[:, None] * dq)
-    qd = dq / (t1 - t0)[:, None]
+    status[(status == KEPT) & (w > 0) & (w < 1) & gap_after[i]] = IN_GAP
+    st, tt = ji.stencil(t), torch.from_numpy(t)
+    q, qd = ji.at(st, tt).numpy(), ji.rate(st, tt).numpy()
     bad = status != KEPT
     q[bad], qd[bad] = np.nan, np.nan
     return q, qd, status

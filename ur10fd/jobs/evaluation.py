@@ -45,7 +45,7 @@ from ur10fd.sim.faults import class_masks
 from ur10fd.sim.testsets import make_test_set
 
 #: Scenario keys that are not inside a component group.
-SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed")
+SCENARIO_KNOBS = ("freq", "fault_deg", "disturbance", "onset_s", "seed", "commissioning")
 
 
 def override_keys(overrides: Sequence[str]) -> list:
@@ -89,11 +89,37 @@ def check_servable(diag, scen: DictConfig, robot, features: bool = True) -> None
     if outputs != len(diag.class_names) or robot.dof != diag.robot_dof:
         raise ValueError(f"robot={scen.robot.urdf} has {robot.dof} joints; {diag.source} diagnoses {diag.robot_dof}")
     trained = build_robot(upgrade_config(diag.config)["robot"] if diag.config else {"urdf": "ur10"})
-    # the same arm: the same joints and the same poses at a spread of configurations
-    q = torch.rand(16, robot.dof, generator=torch.Generator().manual_seed(0), dtype=torch.float64) * 4 - 2
-    if trained.joint_names != robot.joint_names or not torch.allclose(trained.fk(q), robot.fk(q), atol=1e-6):
+    if not same_model(trained, robot):
         raise ValueError(f"robot.urdf={scen.robot.urdf} is another robot than the one {diag.source} was trained on "
                          f"({trained.urdf_path})")
+
+
+def same_model(trained, robot) -> bool:
+    """Whether ``robot`` is the arm ``trained`` is, or the same UR model with its own kinematics (a
+    calibration file or a commissioning: checked for this model where it was loaded): the same
+    joints, and (uncalibrated both) the same poses at a spread of configurations."""
+    if trained.joint_names != robot.joint_names:
+        return False
+    if (trained.calibration is not None or robot.calibration is not None) and trained.name == robot.name:
+        return True
+    q = torch.rand(16, robot.dof, generator=torch.Generator().manual_seed(0), dtype=torch.float64) * 4 - 2
+    return torch.allclose(trained.fk(q), robot.fk(q), atol=1e-6)
+
+
+def arm_record(robot, commissioning=None) -> dict:
+    """metrics.json's / summary.json's ``arm``: the kinematics a run's diagnoser knew (the model's
+    nominal, a calibration file's, or a commissioning's) by hash and file."""
+    cal = robot.calibration
+    return {"robot": robot.name, "kinematics_hash": robot.kinematics_hash,
+            "calibration": None if cal is None or cal.source is None else str(cal.source),
+            "commissioning": None if commissioning is None else str(commissioning.source)}
+
+
+def serve_arm(diag, robot) -> None:
+    """A model serves ``robot``, the scenario's arm (its calibration or commissioning): the nominal
+    poses its features need are that arm's FK, not the nominal one it was trained on."""
+    if getattr(diag, "robot_dof", None) == robot.dof and hasattr(type(diag), "robot"):
+        diag.robot = robot
 
 
 def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> dict:
@@ -145,6 +171,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         diag = build_baseline(cfg.checkpoint, scen, robot, cfg.window, {k: v for k, v in options.items() if k != "task"})
     else:
         check_servable(diag, scen, robot)
+        serve_arm(diag, robot)
         if diag.sequence and float(scen.freq) != diag.sample_hz:
             diag.check_rate(torch.arange(3, dtype=torch.float64) / float(scen.freq))  # one line, before any work
     motions = [sc.trajectory] if cfg.test_set is None else make_test_set(cfg.test_set, robot, cfg.test_motions,
@@ -198,6 +225,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         "status": "completed",
         "checkpoint": diag.source,
         "checkpoint_kind": diag.kind,
+        "arm": arm_record(robot, sc.commissioning),
         "task": task.name,
         "sequence": bool(getattr(diag, "sequence", False)),
         "split": cfg.split,

@@ -8,6 +8,7 @@ from typing import Optional
 
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
 from ur10fd.config.build import Scenario, build_scenario
 from ur10fd.io.checkpoint import RATE_TOLERANCE, load_diagnoser
@@ -43,7 +44,7 @@ def build_source(cfg, sc: Scenario):
     if cfg.log:
         from ur10fd.io.robot_log import read_log
 
-        rec = read_log(cfg.log, cfg.recording, dof=robot.dof, joint_names=robot.joint_names, robot=robot)
+        rec = read_log(cfg.log, recording_of(cfg, sc), dof=robot.dof, joint_names=robot.joint_names, robot=robot)
         truth = _joints(cfg.joint) if cfg.recording.labelled else None
         if truth is not None:
             check_log_onset(cfg.onset_s, rec, truth)
@@ -51,6 +52,17 @@ def build_source(cfg, sc: Scenario):
         hz = 1.0 / rec.period_s  # the median period: a gap does not drag the rate down
         return src, (cfg.onset_s if cfg.recording.labelled else None), hz
     return ScenarioSource(sc.plant(), sc.trajectory, sc.sample_hz, _joints(cfg.joint)), cfg.onset_s, sc.sample_hz
+
+
+def recording_of(cfg, sc: Scenario):
+    """How to read the log: ``cfg.recording``, with a commissioning and a tracker's file its
+    registration, marker and clock offset (``recording.base_offset``, ``tcp_offset``,
+    ``time_offset_s``: the commissioning's, :meth:`~ur10fd.io.commissioning.CommissioningFile.recording`)."""
+    if sc.commissioning is None or cfg.recording.pose_log is None:
+        return cfg.recording
+    rec = OmegaConf.to_container(cfg.recording, resolve=True)
+    rec.update(sc.commissioning.recording())
+    return OmegaConf.create(rec)
 
 
 def check_log_onset(onset_s: float, rec, truth) -> None:
@@ -94,7 +106,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     torch.set_flush_denormal(True)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
-    from ur10fd.jobs.evaluation import build_baseline, check_servable, is_baseline, override_keys
+    from ur10fd.jobs.evaluation import arm_record, build_baseline, check_servable, is_baseline, override_keys, serve_arm
 
     sc = build_scenario(cfg, own_motion=not cfg.log)  # with a log, the onset is checked against the log's span
     robot = sc.robot
@@ -111,6 +123,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
                              f"trained for {diagnoser.robot_dof}")
         typed = overrides is None or any(k.split(".")[0] == "features" for k in override_keys(overrides))
         check_servable(diagnoser, cfg, robot, features=typed)  # its arm (and features if given), or one line
+        serve_arm(diagnoser, robot)  # a calibrated or commissioned arm: its FK is the nominal pose
         if diagnoser.returns_posteriors:  # the study's kind: a per-sample fault_class model
             diag = SampleDiagnoser(diagnoser, fast=cfg.fast, robot=robot)
         else:
@@ -121,6 +134,10 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     _check_decision_keys(cfg, diag, overrides)
     source, onset, hz = build_source(cfg, sc)
     notes = log_notes(cfg) if cfg.log else []
+    if cfg.get("commissioning") and cfg.log and not cfg.recording.pose_log:
+        notes.append(f"commissioning={cfg.commissioning} without recording.pose_log: the arm's commissioned kinematics "
+                     "only; the log's own poses are not the tracker's, so its registration, marker and clock offset are "
+                     "not applied")
     for note in notes:  # what this kind of log can and cannot show, said before the stream
         log.warning("%s", note)
     if cfg.log:  # the reader's own notes (a bag's skipped messages, a tracker's dropped samples), warned as it read
@@ -149,6 +166,7 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     summary = summarise(trace, truth, onset if onset is not None else 0.0, hz)
     # the onset is the scenario's or a labelled log's, and only where there is a fault: never a made-up 0.0
     summary["onset_s"] = onset if truth is not None and bool(np.any(truth != 0)) else None
+    summary["arm"] = arm_record(robot, sc.commissioning)
     summary.update({"checkpoint": str(cfg.checkpoint), "diagnoser": diagnoser.kind, "mode": "log" if cfg.log else "scenario",
                     "log": cfg.log, "fast_path": diag.fast, "realtime": bool(cfg.realtime),
                     "decision_params": params.__dict__, "class_names": trace.class_names,

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from ur10fd import _checks
+from ur10fd.sim.interpolation import three_point_tangents
 from ur10fd.sim.robot import Robot, joint_label
 from ur10fd.sim.trajectory import TRAJECTORIES, Trajectory
 
@@ -65,7 +66,8 @@ class File(Trajectory):
         self.t_s = torch.as_tensor(t - t[0], dtype=_F64)
         self.samples_rad = torch.as_tensor(q, dtype=_F64)
         self.duration_s = float(self.t_s[-1])
-        self._slopes = _hermite_slopes(self.t_s, self.samples_rad) if self.interp == "cubic" else None
+        self._slopes = (torch.from_numpy(three_point_tangents(self.t_s.numpy(), self.samples_rad.numpy()))
+                        if self.interp == "cubic" else None)
 
     # ---- reading ----
     def _where(self) -> str:
@@ -199,17 +201,3 @@ class File(Trajectory):
 
     def __repr__(self) -> str:
         return f"File({str(self.path)!r}, dof={self.dof}, samples={len(self.t_s)}, duration_s={self.duration_s:g})"
-
-
-def _hermite_slopes(t: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """(N, dof) slopes at the samples: the three-point difference (second order on a non-uniform
-    grid), central inside and one-sided at the ends; the chord's slope for two samples."""
-    h = (t[1:] - t[:-1])[:, None]
-    d = (y[1:] - y[:-1]) / h
-    if len(t) == 2:
-        return torch.cat([d, d])
-    m = torch.empty_like(y)
-    m[1:-1] = (h[1:] * d[:-1] + h[:-1] * d[1:]) / (h[:-1] + h[1:])
-    m[0] = ((2 * h[0] + h[1]) * d[0] - h[0] * d[1]) / (h[0] + h[1])
-    m[-1] = ((2 * h[-1] + h[-2]) * d[-1] - h[-1] * d[-2]) / (h[-1] + h[-2])
-    return m
