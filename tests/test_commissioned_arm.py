@@ -156,3 +156,57 @@ def test_training_and_a_missing_file_are_refused(arm, tmp_path):
         validate(compose_config("train", [f"commissioning={tmp_path / 'none.yaml'}"]))
     with pytest.raises(ValueError, match="commissioning: .*does not exist"):
         load_diagnoser("workspace", commissioning=tmp_path / "none.yaml")
+
+
+# ---- issue 24, part 5: simulated real arms in any scenario (measurement=real_arm) ------------------------------
+def test_measurement_real_arm_moves_a_drawn_real_arm(tmp_path):
+    """``measurement=real_arm``: the plant moves ``draw_true_arm(model, true_arm_seed)``, the
+    diagnoser's robot stays the one it is given; ``true_calibration=`` moves a file's arm."""
+    from ur10fd.config.build import build_scenario
+
+    sc = build_scenario(compose_config("evaluate", ["checkpoint=workspace", "measurement=real_arm",
+                                                    "measurement.true_arm_seed=5"]))
+    plant = sc.plant()
+    drawn = draw_true_arm("ur10", seed=5)
+    assert plant.true_robot.kinematics_hash == drawn.hash != sc.robot.kinematics_hash
+    q = torch.rand(64, 6, generator=torch.Generator().manual_seed(1), dtype=torch.float64) * 4 - 2
+    moved = torch.linalg.vector_norm(plant.true_robot.fk(q)[:, :3, 3] - sc.robot.fk(q)[:, :3, 3], dim=-1)
+    assert 1e-4 < float(moved.median()) < 2e-2  # real arms: 0.65 to 4.3 mm at the tool (the issue's survey)
+    assert "a real arm (seed 5)" in sc.measurement.describe()
+    path = drawn.write(tmp_path / "arm5.yaml")
+    sc2 = build_scenario(compose_config("evaluate", ["checkpoint=workspace", "measurement=real_arm",
+                                                     "measurement.true_arm_seed=null",
+                                                     f"measurement.true_calibration={path}"]))
+    assert torch.allclose(sc2.plant().true_robot.fk(q), plant.true_robot.fk(q), atol=1e-12)
+
+
+@pytest.mark.parametrize("extra, what", [
+    (["measurement.true_arm_seed=-1"], "true_arm_seed=-1 is not allowed"),
+    (["measurement.true_arm_scale=-2"], "true_arm_scale=-2"),
+    (["measurement.true_calibration=/etc/hostname"], "true_calibration='/etc/hostname'"),
+    (["robot=iiwa14", "features=residual", "trajectory=random"], "a simulated real arm is a UR model's"),
+])
+def test_a_real_arm_it_cannot_simulate_is_refused_in_one_line(extra, what):
+    from ur10fd.config.build import build_scenario
+
+    with pytest.raises(ValueError) as e:
+        build_scenario(compose_config("train", ["measurement=real_arm", *extra]))
+    assert what in str(e.value) and "\n" not in str(e.value)
+
+
+def test_the_arms_own_kinematics_bring_back_the_nominal_arms_accuracy(tmp_path):
+    """evaluate ``workspace`` on 3 held-out motions of a real arm: knowing only the nominal model it
+    is far below its accuracy on the exact nominal arm with the same noise; given the arm's own
+    calibration (``robot.calibration=``) within 2 points of it (the issue's criterion)."""
+    from ur10fd.jobs.evaluation import evaluate
+
+    path = draw_true_arm("ur10", seed=0).write(tmp_path / "arm0.yaml")
+    base = ["checkpoint=workspace", "figures=false", "test_set=heldout_random", "test_motions=3"]
+    acc = {}
+    for name, extra in (("exact_nominal", ["measurement=real_arm", "measurement.true_arm_seed=null"]),
+                        ("nominal_model", ["measurement=real_arm"]),
+                        ("own_calibration", ["measurement=real_arm", f"robot.calibration={path}"])):
+        ov = base + extra
+        acc[name] = evaluate(compose_config("evaluate", ov), tmp_path / name, ov)["metrics"]["accuracy"]
+    assert acc["own_calibration"] >= acc["exact_nominal"] - WITHIN, acc
+    assert acc["nominal_model"] < acc["exact_nominal"] - 0.3, acc

@@ -11,3 +11,6 @@ quantisation_deg: 0.0  # encoder resolution of the reported q_cmd (0: off)
 bias_mm: [0.0, 0.0, 0.0]
 bias_deg: [0.0, 0.0, 0.0]  # a rotation vector: R <- exp([b]x) R, before the noise
 true_origin_mm: []
+true_arm_seed: null  # a simulated real arm (UR models): drawn like real factory calibrations (ur10fd.sim.calibration.draw_true_arm)
+true_arm_scale: 1.0  # its deviations x this factor
+true_calibration: null  # or a UR kinematics: YAML (a calibration file, a commissioning.yaml): the arm the plant moves

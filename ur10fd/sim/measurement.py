@@ -13,6 +13,7 @@ kinematics give the true pose); the diagnoser knows only the nominal one (the pl
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Union
@@ -112,6 +113,29 @@ def _origin_moves(value) -> tuple[tuple[int, float, float, float], ...]:
     return tuple(rows)
 
 
+def _stamp(path) -> Optional[tuple]:
+    from ur10fd.sim.calibration import file_stamp
+
+    return file_stamp(path) if path else None
+
+
+@functools.lru_cache(maxsize=8)
+def _real_arm(model: str, seed: Optional[int], scale: float, path: Optional[str], stamp: Optional[tuple]):
+    """The simulated real arm of the UR model ``model``: drawn (``seed``) or a calibration file's."""
+    from ur10fd.sim.calibration import UR_ARMS, CalibrationError, draw_true_arm, load_calibration
+    from ur10fd.sim.robot import load_robot
+
+    key = "true_arm_seed" if seed is not None else "true_calibration"
+    if model not in UR_ARMS:
+        raise ValueError(f"{key} is not allowed for robot {model!r}: a simulated real arm is a UR model's "
+                         f"({', '.join(UR_ARMS)})")
+    try:
+        cal = draw_true_arm(model, seed=seed, scale=scale) if seed is not None else load_calibration(path, model)
+    except CalibrationError as exc:
+        raise ValueError(f"true_calibration={path!r}: {exc.reason}") from None
+    return load_robot(model, calibration=cal)
+
+
 @MEASUREMENTS.register("noisy")
 @dataclass(frozen=True)
 class Noisy(Measurement):
@@ -128,7 +152,13 @@ class Noisy(Measurement):
       applied before the noise;
     - ``true_origin_mm``: rows ``[joint, dx, dy, dz]``: the true arm's joint origin (1-based
       joint) translated by (dx, dy, dz) mm in its parent frame (:meth:`true_robot`); the plant's
-      kinematics run on the true arm, the diagnoser knows the nominal one.
+      kinematics run on the true arm, the diagnoser knows the nominal one;
+    - a simulated real arm (a UR model's only): ``true_arm_seed`` draws one like real factory
+      calibrations (:func:`ur10fd.sim.calibration.draw_true_arm` of the robot's model, the seed,
+      ``true_arm_scale``), or ``true_calibration`` names a UR ``kinematics:`` YAML (a calibration
+      file, a commissioning): the plant moves that arm (then ``true_origin_mm`` on top); the
+      diagnoser knows the robot it is given (the nominal model, ``robot.calibration``, a
+      commissioning).
 
     Lengths are at most ``MAX_MM`` = 1000 mm, angles at most ``MAX_DEG`` = 90 deg in magnitude.
 
@@ -143,6 +173,9 @@ class Noisy(Measurement):
     bias_mm: Sequence[float] = (0.0, 0.0, 0.0)
     bias_deg: Sequence[float] = (0.0, 0.0, 0.0)
     true_origin_mm: Sequence[Sequence[float]] = ()
+    true_arm_seed: Optional[int] = None
+    true_arm_scale: float = 1.0
+    true_calibration: Optional[str] = None
 
     def __post_init__(self):
         object.__setattr__(self, "position_mm", _std("position_mm", self.position_mm, MAX_MM, "mm"))
@@ -152,6 +185,16 @@ class Noisy(Measurement):
         object.__setattr__(self, "bias_mm", _vector3("bias_mm", self.bias_mm, MAX_MM, "mm"))
         object.__setattr__(self, "bias_deg", _vector3("bias_deg", self.bias_deg, MAX_DEG, "deg"))
         object.__setattr__(self, "true_origin_mm", _origin_moves(self.true_origin_mm))
+        seed = self.true_arm_seed
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32):
+            raise ValueError(f"true_arm_seed={seed!r} is not allowed: must be null or an integer in [0, 2^32)")
+        scale = self.true_arm_scale
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 <= scale <= 100:
+            raise ValueError(f"true_arm_scale={scale!r} is not allowed: must be a factor in [0, 100] on real arms' "
+                             "deviations")
+        if seed is not None and self.true_calibration:
+            raise ValueError(f"true_arm_seed={seed} and true_calibration={self.true_calibration!r} are not allowed "
+                             "together: give one true arm (drawn, or a file)")
 
     @property
     def kind(self) -> str:
@@ -167,11 +210,19 @@ class Noisy(Measurement):
             out.append(f"encoders {self.quantisation_deg:g} deg")
         if any(self.bias_mm) or any(self.bias_deg):
             out.append("pose bias")
+        if self.true_arm_seed is not None:
+            out.append(f"a real arm (seed {self.true_arm_seed}"
+                       + (f", x{self.true_arm_scale:g})" if self.true_arm_scale != 1 else ")"))
+        if self.true_calibration:
+            out.append(f"the arm of {self.true_calibration}")
         if self.true_origin_mm:
             out.append("model mismatch")
         return ", ".join(out)
 
     def true_robot(self, robot):
+        if self.true_arm_seed is not None or self.true_calibration:
+            robot = _real_arm(robot.name, self.true_arm_seed, float(self.true_arm_scale), self.true_calibration,
+                              _stamp(self.true_calibration))
         if not self.true_origin_mm:
             return robot
         for j, *_ in self.true_origin_mm:
