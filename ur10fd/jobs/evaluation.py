@@ -517,8 +517,8 @@ def measurement_noise(node) -> tuple[float, float]:
     kind = node.get("name")
     if kind == "exact":
         return 0.0, 0.0
-    if kind != "noisy":
-        raise ValueError(f"measurement={kind}: the baselines know only measurement=exact or noisy")
+    if kind not in ("noisy", "real_arm"):
+        raise ValueError(f"measurement={kind}: the baselines know only measurement=exact, noisy or real_arm")
     sp, sr = node.get("position_mm", 0.0), node.get("orientation_deg", 0.0)
     for key, v in (("position_mm", sp), ("orientation_deg", sr)):
         if not isinstance(v, (int, float)):

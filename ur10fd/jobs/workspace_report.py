@@ -41,7 +41,7 @@ def fault_size(scenario: dict) -> Optional[float]:
 
 def noise(scenario: dict) -> tuple[float, float]:
     m = scenario.get("measurement") or {}
-    if m.get("name") != "noisy":
+    if m.get("name") not in ("noisy", "real_arm"):
         return 0.0, 0.0
     sp, sr = m.get("position_mm", 0.0), m.get("orientation_deg", 0.0)
     return (float(sp), float(sr)) if isinstance(sp, (int, float)) and isinstance(sr, (int, float)) else (math.nan, math.nan)

@@ -267,6 +267,24 @@ class Noisy(Measurement):
         return q_cmd_rad, out
 
 
+@MEASUREMENTS.register("real_arm")
+@dataclass(frozen=True)
+class RealArm(Noisy):
+    """A real arm seen by a tracker: :class:`Noisy` moving a simulated real UR arm (``true_arm_seed``,
+    default 0: joint-origin deviations of the sizes real factory calibrations show), with a
+    tracker's noise (0.05 mm, 0.01 deg). The diagnoser knows the arm it is given (the nominal
+    model, ``robot.calibration``, a commissioning)."""
+
+    position_mm: StdLike = 0.05
+    orientation_deg: StdLike = 0.01
+    true_arm_seed: Optional[int] = 0
+
+    @property
+    def kind(self) -> str:
+        return "real_arm"
+
+
+
 def make_measurement(kind: str = "exact", **params) -> Measurement:
     """A registered measurement kind by name with its parameters (one-line ``ValueError`` otherwise)."""
     return MEASUREMENTS.build(kind, **params)
