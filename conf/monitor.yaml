@@ -8,5 +8,6 @@
 defaults:
   - monitor_schema
   - scenario: default
+  - decision: kofn
   - hydra: default
   - _self_

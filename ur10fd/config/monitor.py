@@ -19,17 +19,41 @@ from ur10fd.online import (
 from ur10fd.online.decision import JointParams
 
 
+#: The rules of the ``decision`` group (conf/decision/): the study's k-of-n rule with hysteresis
+#: (its smoothing ``kofn``, ``ema`` or ``none``), or Page's CUSUM on the posteriors' evidence.
+DECISION_RULES = ("kofn", "cusum")
+#: The keys of ``decision=cusum`` (the rest are ``decision=kofn``'s and the per-joint hysteresis').
+CUSUM_KEYS = ("false_alarms_per_hour", "threshold", "reset_after_alarm", "healthy_hours")
+
+
 @dataclass
 class DecisionConfig(JointParams, DecisionParams):
-    """The ``decision`` node: the class decision's smoothing and hysteresis (:class:`DecisionParams`:
-    ``smoothing``, ``alpha``, ``n``, ``enter``, ``exit``, on the posteriors) and the per-joint
-    hysteresis (:class:`~ur10fd.online.decision.JointParams`: ``joint_on``, ``joint_off``,
-    ``joint_on_samples``, ``joint_off_samples``, ``offset_on_deg``, ``offset_off_deg``, for a
-    model that answers per joint)."""
+    """The ``decision`` node, ``name`` its rule (``decision=kofn``, the default, or ``decision=cusum``):
+    ``kofn``: the class decision's smoothing and hysteresis (:class:`DecisionParams`: ``smoothing``,
+    ``alpha``, ``n``, ``enter``, ``exit``, on the posteriors); ``cusum``: Page's CUSUM per joint on
+    the per-sample log-likelihood ratios against no fault (:class:`~ur10fd.online.decision.CusumDecision`),
+    its threshold fitted for ``false_alarms_per_hour`` on ``healthy_hours`` of simulated healthy
+    motion (or ``threshold`` nats); and the per-joint hysteresis
+    (:class:`~ur10fd.online.decision.JointParams`: ``joint_on``, ``joint_off``, ``joint_on_samples``,
+    ``joint_off_samples``, ``offset_on_deg``, ``offset_off_deg``, for a model that answers per joint)."""
+
+    name: str = "kofn"  # kofn | cusum
+    false_alarms_per_hour: float = 0.125  # cusum: the operator's rate (0.125: one false alarm in 8 hours of motion)
+    threshold: Optional[float] = None  # cusum: a fixed threshold (nats); null: fitted from the rate
+    reset_after_alarm: bool = False  # cusum: false: the first alarm latches (until the monitor restarts); true: restart after each (count every false alarm of a long healthy run)
+    healthy_hours: float = 1.0  # cusum: simulated healthy motion the threshold is fitted on (the model's scenario)
 
     def __post_init__(self):
         DecisionParams.__post_init__(self)
         JointParams.__post_init__(self)
+        if self.name not in DECISION_RULES:
+            raise ValueError(f"decision={self.name!r} is not allowed: must be one of {', '.join(DECISION_RULES)}")
+        from ur10fd.online.change import ChangeParams
+
+        ChangeParams("cusum", self.false_alarms_per_hour, self.threshold, self.reset_after_alarm)
+        h = self.healthy_hours
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not 0.01 <= h <= 1000:
+            raise ValueError(f"decision.healthy_hours={h!r} is not allowed: must be a number of hours in [0.01, 1000]")
 
 
 @dataclass
@@ -201,6 +225,7 @@ def validate(cfg: DictConfig | dict) -> None:
                              "drop it, or drop commissioning=")
     DecisionParams.from_config(c.decision)
     JointParams.from_config(c.decision)
+    DecisionConfig(**OmegaConf.to_container(c.decision, resolve=True))  # the rule and its keys
     if c.live_every < 1:
         _fail("live_every", c.live_every, "an integer >= 1")
     if not 0 <= c.threads <= 1024:

@@ -145,7 +145,11 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
     if streamed and diagnoser.sequence and cfg.log:
         _check_rate(cfg, diagnoser, hz)
     params = DecisionParams.from_config(cfg.decision)
-    logic = DecisionLogic(diag.n_classes, params) if diag.n_classes else None
+    change = None
+    if cfg.decision.name == "cusum":
+        logic, change = cusum_logic(cfg, diagnoser, diag, hz, overrides)
+    else:
+        logic = DecisionLogic(diag.n_classes, params) if diag.n_classes else None
     joints, score = None, None
     if streamed:
         score = joint_score(diag)
@@ -173,6 +177,8 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
                     "posterior_mean": _posterior_mean(trace)})
     if streamed:
         summary.update(_answers_summary(trace, diag, source, onset, hz, joints, cfg))
+    if change is not None:
+        summary["change"] = change_summary(change, logic, trace, truth, onset, summary["duration_s"])
     summary["finding"] = finding(trace, robot, summary["duration_s"], summary["mode"])
     if cfg.log:  # where to look in the log itself: its own time stamps
         for e in summary["finding"]["joints"]:
@@ -201,6 +207,102 @@ def run_monitor(cfg, out_dir: Path, overrides=None) -> dict:
                          f"the first at t = {summary['first_diagnosis_failure_t_s']:.4g} s): the model or its input "
                          f"overflows; trace.csv and summary.json are in {out_dir}")
     return summary
+
+
+def cusum_logic(cfg, diagnoser, diag, hz: float, overrides):
+    """``decision=cusum``: the :class:`~ur10fd.online.decision.CusumDecision` over the posteriors of
+    ``diag``, its threshold ``decision.threshold`` or fitted for ``decision.false_alarms_per_hour``
+    on ``decision.healthy_hours`` of healthy motion of the model's own scenario (the scenario keys
+    given applied; a baseline: the monitor's scenario) at the stream's rate ``hz``
+    (:func:`ur10fd.jobs.alarms.fit_threshold`). Returns (logic, the record for summary.json)."""
+    from ur10fd.jobs.alarms import fit_threshold, log_prior
+    from ur10fd.jobs.evaluation import is_baseline, scenario_config
+    from ur10fd.online.decision import CusumDecision
+
+    d = cfg.decision
+    if not diag.n_classes:
+        raise ValueError(f"decision=cusum is not allowed with checkpoint={cfg.checkpoint}: its task="
+                         f"{diagnoser.task_name} model gives no class posteriors to sum (use decision=kofn)")
+    if is_baseline(cfg.checkpoint) and cfg.window != 1:
+        raise ValueError(f"decision=cusum with window={cfg.window} is not allowed: the CUSUM sums per-sample evidence; "
+                         "a windowed baseline's posteriors already sum a window (window=1)")
+    record = {"kind": "cusum", "false_alarms_per_hour": float(d.false_alarms_per_hour),
+              "reset_after_alarm": bool(d.reset_after_alarm)}
+    if d.threshold is not None:
+        h = float(d.threshold)
+        record.update({"threshold": h, "threshold_from": "decision.threshold"})
+    else:
+        if is_baseline(cfg.checkpoint):
+            scen = cfg.copy()
+        else:
+            from ur10fd.jobs.evaluation import override_keys
+
+            # the healthy motion: the model's scenario with the arm, motion and measurement keys given (not the fault's)
+            fault_keys = ("fault", "fault_deg", "disturbance", "onset_s")
+            healthy = [o for o, k in zip(overrides or [], override_keys(overrides or []))
+                       if k.split(".")[0] not in fault_keys]
+            scen = scenario_config(cfg, diagnoser, healthy)
+        OmegaConf.update(scen, "freq", float(hz), merge=False)
+        from ur10fd.config.build import build_scenario
+
+        log.info("decision=cusum: fitting the threshold for %g false alarms/h on %g h of healthy motion",
+                 float(d.false_alarms_per_hour), float(d.healthy_hours))
+        try:
+            fit, made = fit_threshold(diagnoser, build_scenario(scen, own_motion=False), hz,
+                                      float(d.false_alarms_per_hour), float(d.healthy_hours), diag.n_classes)
+        except ValueError as exc:
+            raise ValueError(f"decision=cusum cannot fit its threshold on decision.healthy_hours={d.healthy_hours:g}: "
+                             f"{exc}; raise decision.healthy_hours, or give decision.threshold= (nats)") from None
+        h = fit.h
+        log.info("decision=cusum: %s", fit.describe())
+        record.update({"threshold": h, "threshold_from": "fitted", **made})
+    prior = log_prior(diagnoser, diag.n_classes)
+    record["log_prior"] = [float(x) for x in prior]
+    return CusumDecision(diag.n_classes, h, prior, bool(d.reset_after_alarm)), record
+
+
+def change_summary(record: dict, logic, tr, truth, onset, duration_s: float) -> dict:
+    """summary.json's ``change``: the threshold and its fit, and every alarm: its time, joint,
+    estimated onset (where the statistic last left 0), statistic; the alarms per hour, and with a
+    known truth those raised before the onset (false ones; a healthy run: all)."""
+    from ur10fd.jobs.alarms import alarm_rate
+
+    t = tr.t_s
+    alarms = [{"t_s": float(t[a.index]), "joint": int(a.joint), "onset_t_s": float(t[min(a.onset, len(t) - 1)]),
+               "delay_s": float(t[a.index] - t[min(a.onset, len(t) - 1)]), "statistic": float(a.statistic)}
+              for a in logic.alarms]
+    episodes = alarm_episodes(alarms)
+    out = {**record, "n_alarms": len(alarms), "alarms_per_hour": alarm_rate(len(alarms), duration_s),
+           "n_episodes": len(episodes), "episodes": episodes[:1000]}
+    if truth is not None:
+        healthy = not bool(np.any(np.asarray(truth) != 0))
+        start = 0.0 if onset is None else float(onset)
+        false = [a for a in alarms if healthy or a["t_s"] < start]
+        out["false_alarms"] = len(false)
+        out["false_episodes"] = len(alarm_episodes(false))
+        if not healthy:
+            after = [a for a in alarms if a["t_s"] >= start]
+            out["first_alarm_after_onset"] = after[0] if after else None
+            out["detection_delay_s"] = after[0]["t_s"] - start if after else None
+    return out
+
+
+#: Alarms on one joint at most this far apart (s) are one episode of summary.json's ``change.episodes``.
+EPISODE_GAP_S = 1.0
+
+
+def alarm_episodes(alarms: list) -> list:
+    """The alarms grouped into episodes (renewed alarms of one fault: the same joint, each at most
+    :data:`EPISODE_GAP_S` after the one before): each the first alarm's entry with ``until_t_s`` and
+    ``alarms`` (its count)."""
+    out: list = []
+    for a in alarms:
+        last = out[-1] if out else None
+        if last is not None and last["joint"] == a["joint"] and a["t_s"] - last["until_t_s"] <= EPISODE_GAP_S:
+            last["until_t_s"], last["alarms"] = a["t_s"], last["alarms"] + 1
+        else:
+            out.append({**a, "until_t_s": a["t_s"], "alarms": 1})
+    return out
 
 
 def joint_score(diag: StreamDiagnoser):
@@ -233,6 +335,15 @@ def _check_decision_keys(cfg, diag, overrides) -> None:
     from ur10fd.jobs.evaluation import override_keys
 
     keys = [k.split(".", 1)[1] for k in override_keys(overrides) if k.startswith("decision.") and "." in k]
+    from ur10fd.config.monitor import CUSUM_KEYS
+
+    rule = cfg.decision.name
+    for key in keys:
+        field = key.split(".")[0]
+        if rule == "cusum" and field in CLASS_KEYS or rule == "kofn" and field in CUSUM_KEYS:
+            theirs = "decision=kofn's (the k-of-n rule)" if rule == "cusum" else "decision=cusum's"
+            raise ValueError(f"decision.{field}={cfg.decision[field]!r} is not allowed with decision={rule}: it is "
+                             f"{theirs}; give decision={'kofn' if rule == 'cusum' else 'cusum'} or drop it")
     answers = diag.answers if isinstance(diag, StreamDiagnoser) else ("posteriors",)
     score = joint_score(diag) if isinstance(diag, StreamDiagnoser) else None
     decides = []

@@ -62,11 +62,13 @@ CUSUM is 0 most of the time, and between two samples where every statistic is 0 
 *excursion*) the renewed and un-renewed detectors start from the same state. So only the
 excursions whose peak reaches h need simulating (:func:`renewal_alarm_counts`). When the
 asked rate is too low for the data to measure (fewer than :data:`MIN_MEASURED_ALARMS` alarms
-expected), log(rate) is extrapolated linearly in h from the highest excursion peaks (their
-exceedances over a level are about exponential: CUSUM's ARL0 grows about exponentially in h,
-Siegmund's approximation). The fit says that it extrapolated, and gives the slope and its
-standard error. :func:`arl0_siegmund` / :func:`siegmund_threshold` are the analytic forms for
-i.i.d. Gaussian evidence (the ``bayes`` model: LLR ~ N(-d/2, d) without a fault).
+expected), log(rate) is extrapolated linearly in h from the measured tail. The exact renewal
+count is fitted as an exponential tail above a high level (CUSUM's ARL0 grows about
+exponentially in h, Siegmund's approximation; for exact LLRs E[exp(llr)] = 1 without a fault,
+so the rate falls about as exp(-h)). The fit says that it extrapolated, and gives the slope and
+the standard error of the extrapolated log rate. :func:`arl0_siegmund` and
+:func:`siegmund_threshold` are the analytic forms for i.i.d. Gaussian evidence (the ``bayes``
+model: LLR ~ N(-d/2, d) without a fault).
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ import torch
 from ur10fd import _checks
 
 F64 = torch.float64
-#: The detectors (``change.kind``): ``cusum`` (a fault of known size) | ``glr`` (K candidate sizes).
+#: The detectors (``decision.name``): ``cusum`` (a fault of known size) | ``glr`` (K candidate sizes).
 KINDS = ("cusum", "glr")
 #: The running sum is rebased to the statistic every this many samples (batched and streamed alike).
 REBASE_SAMPLES = 4096
@@ -90,10 +92,12 @@ REBASE_SAMPLES = 4096
 OVERSHOOT = 1.166
 #: Below this many alarms expected in the healthy data at the asked rate, the rate is extrapolated.
 MIN_MEASURED_ALARMS = 10
-#: The tail fit uses the highest this-many excursion peaks (their exceedances over the next one).
-TAIL_EXCURSIONS = 200
-#: The tail fit needs at least this many exceedances; with fewer, no extrapolation (refused).
+#: The tail fit starts at the level of the this-many-th highest excursion peak.
+TAIL_EXCURSIONS = 400
+#: The tail fit needs at least this many alarms above its start; with fewer, no extrapolation (refused).
 MIN_TAIL_EXCURSIONS = 20
+#: Thresholds of the tail fit's integral of the renewal count.
+TAIL_GRID = 128
 #: The measured curve starts at the level of this many highest excursion peaks (or twice the asked count).
 CURVE_ALARMS = 1000
 #: Thresholds per pass of the curve and of each refinement of the pick.
@@ -140,10 +144,10 @@ def _threshold_value(h: Any) -> Union[float, tuple]:
 def _as_evidence(llr: Any, ndims: tuple, inner: int, shape: str, name: str = "llr") -> torch.Tensor:
     """``llr`` as a float64 CPU tensor of one of ``ndims`` dimensions whose last ``inner`` sizes
     (joints, sizes) are >= 1, every value finite; one-line refusals naming ``shape``."""
-    if isinstance(llr, np.ndarray):
+    if isinstance(llr, np.ndarray) and llr.dtype.kind == "f":
         llr = torch.from_numpy(llr)
     if not isinstance(llr, torch.Tensor) or not llr.dtype.is_floating_point or llr.is_complex():
-        what = f"{llr.dtype}" if isinstance(llr, torch.Tensor) else type(llr).__name__
+        what = f"{llr.dtype}" if isinstance(llr, (torch.Tensor, np.ndarray)) else type(llr).__name__
         raise ValueError(f"{name} must be a real floating-point tensor {shape}, got {what}")
     if llr.ndim not in ndims or min(llr.shape[-inner:]) < 1:
         raise ValueError(f"{name} must be {shape}, got shape {tuple(llr.shape)}")
@@ -507,7 +511,7 @@ class ThresholdFit:
     per hour at ``h`` (measured ``alarms / hours``, or extrapolated), ``log_rate_se`` its log's
     standard error (Poisson counting, and the tail slope's when extrapolated). ``extrapolated``:
     the asked rate was below what the data measure. ``slope``: d log(rate) / dh (per nat) of the
-    tail above ``tail_start``, fitted on ``tail_excursions`` exceedances (NaN / 0: too few).
+    tail above ``tail_start``, fitted on the ``tail_alarms`` alarms above it (NaN / 0: too few).
     ``kind``: ``cusum`` or ``glr``. ``thresholds`` / ``rates``: the measured curve
     (:attr:`curve`)."""
 
@@ -521,7 +525,7 @@ class ThresholdFit:
     extrapolated: bool
     slope: float
     tail_start: float
-    tail_excursions: int
+    tail_alarms: int
     kind: str
     thresholds: tuple
     rates: tuple
@@ -540,7 +544,7 @@ class ThresholdFit:
     def as_dict(self) -> dict:
         """Plain JSON-able values (NaN as None), to store with a model; :meth:`from_dict` reads it."""
         out = {"version": FIT_VERSION, "kind": self.kind, "extrapolated": bool(self.extrapolated),
-               "alarms": int(self.alarms), "tail_excursions": int(self.tail_excursions)}
+               "alarms": int(self.alarms), "tail_alarms": int(self.tail_alarms)}
         for k in ("h", "false_alarms_per_hour", "sample_hz", "hours", "estimated_rate", "log_rate_se", "slope",
                   "tail_start"):
             out[k] = _json_float(getattr(self, k))
@@ -560,7 +564,7 @@ class ThresholdFit:
                                                                        "hours")}
         opt = {k: _optional_float(f"threshold_fit.{k}", d.get(k)) for k in ("estimated_rate", "log_rate_se", "slope",
                                                                             "tail_start")}
-        ints = {k: _checks.integer(f"threshold_fit.{k}", d.get(k), 0, 2 ** 62) for k in ("alarms", "tail_excursions")}
+        ints = {k: _checks.integer(f"threshold_fit.{k}", d.get(k), 0, 2 ** 62) for k in ("alarms", "tail_alarms")}
         kind = _checks.one_of("threshold_fit.kind", d.get("kind"), KINDS)
         if not isinstance(d.get("extrapolated"), bool):
             raise ValueError(f"threshold_fit.extrapolated must be true or false, got {d.get('extrapolated')!r}"[:300])
@@ -594,20 +598,26 @@ def _smallest(ex: _Excursions, thresholds: np.ndarray, counts: np.ndarray, targe
     return float(thresholds[int(np.nonzero(counts <= target)[0][0])])
 
 
-def _tail(ex: _Excursions, peaks: np.ndarray, tail: int) -> Optional[tuple[float, float, int, int]]:
-    """(u, slope, alarms just above u, exceedances): the peaks-over-threshold fit of the highest
-    ``tail`` excursion peaks (descending ``peaks``) over the next one, ``u``: exceedances about
-    exponential, rate(h) = rate(u) exp(slope (h - u)), slope = -1 / their mean (its maximum
-    likelihood). None with fewer than :data:`MIN_TAIL_EXCURSIONS`."""
+def _tail(ex: _Excursions, peaks: np.ndarray, tail: int, top: float) -> Optional[tuple[float, float, int]]:
+    """(u, slope, alarms just above u): the exponential tail of the false-alarm rate above the
+    level ``u`` of the ``tail``-th highest excursion peak (descending ``peaks``), rate(h) =
+    rate(u) exp(slope (h - u)). The slope is the maximum-likelihood one of exponentially
+    distributed alarm levels, -1 / their mean exceedance of ``u``, that mean being
+    ``integral_u^top N(h) dh / N(u)`` for the exact renewal count N (trapezoid rule on
+    :data:`TAIL_GRID` thresholds; N = 0 above ``top``). It uses the renewed counts, not the
+    excursion peaks: an excursion alarms more than once at lower levels, which makes N(h) fall
+    faster than the peaks do. None with fewer than :data:`MIN_TAIL_EXCURSIONS` alarms above ``u``."""
     k = min(int(tail), peaks.size - 1)
     if k < MIN_TAIL_EXCURSIONS:
         return None
     u = float(peaks[k])
-    exceed = peaks[:k][peaks[:k] > u] - u
-    if exceed.size < MIN_TAIL_EXCURSIONS:
+    grid = np.linspace(u, top, TAIL_GRID)
+    grid[0] = np.nextafter(u, math.inf)
+    n = ex.counts(grid).astype(np.float64)
+    area = float(np.sum(0.5 * (n[1:] + n[:-1]) * np.diff(grid)))
+    if n[0] < MIN_TAIL_EXCURSIONS or not area > 0:
         return None
-    n_u = int(ex.counts([np.nextafter(u, math.inf)])[0])
-    return u, -1.0 / float(exceed.mean()), n_u, int(exceed.size)
+    return u, -float(n[0]) / area, int(n[0])
 
 
 def threshold_for_rate(healthy_llr: Any, sample_hz: float, false_alarms_per_hour: float,
@@ -620,9 +630,12 @@ def threshold_for_rate(healthy_llr: Any, sample_hz: float, false_alarms_per_hour
     Measured: the smallest h with ``alarms <= rate x hours`` (exact counts:
     :func:`renewal_alarm_counts`), found on a grid refined :data:`REFINE_ROUNDS` times. When
     fewer than :data:`MIN_MEASURED_ALARMS` alarms are expected in the data at the asked rate,
-    extrapolated: ``log(rate)`` linear in h above the level ``u`` of the ``tail`` highest
-    excursion peaks (:func:`_tail`), solved for the asked rate. One-line refusals: bad shapes,
-    non-finite values, rates, or data that give no excursion (or too few to extrapolate)."""
+    extrapolated: ``log(rate)`` linear in h above the level ``u`` of the ``tail``-th highest
+    excursion peak, its slope the maximum-likelihood one of the renewed counts above ``u``
+    (:func:`_tail`), solved for the asked rate. Its ``log_rate_se`` counts the Poisson error of
+    the counts and the slope's, not a departure of the tail from the exponential form.
+    One-line refusals: bad shapes, non-finite values, rates, or data that give no excursion (or
+    too few to extrapolate)."""
     x, kind = _healthy(healthy_llr)
     hz = _positive("sample_hz", sample_hz)
     rate = _positive("false_alarms_per_hour", false_alarms_per_hour)
@@ -637,10 +650,11 @@ def threshold_for_rate(healthy_llr: Any, sample_hz: float, false_alarms_per_hour
                          "nothing to fit (check the evidence)")
     peaks = np.sort(ex.peak)[::-1]
     n_curve = min(peaks.size, max(CURVE_ALARMS, int(math.ceil(2 * target))))
-    thresholds = np.linspace(peaks[n_curve - 1], np.nextafter(peaks[0], math.inf), GRID)
+    top = float(peaks[0]) * (1 + 1e-9) + 1e-9  # above every peak, and the simulation's rounding of it
+    thresholds = np.linspace(peaks[n_curve - 1], top, GRID)
     counts = ex.counts(thresholds)
-    fit = _tail(ex, peaks, tail)
-    u, slope, n_u, k = fit if fit is not None else (math.nan, math.nan, 0, 0)
+    fit = _tail(ex, peaks, tail, top)
+    u, slope, n_u = fit if fit is not None else (math.nan, math.nan, 0)
     if target >= MIN_MEASURED_ALARMS:
         h = _smallest(ex, thresholds, counts, target)
         alarms = int(ex.counts([h])[0])
@@ -653,8 +667,8 @@ def threshold_for_rate(healthy_llr: Any, sample_hz: float, false_alarms_per_hour
         h = u + math.log(n_u / target) / -slope
         alarms = int(ex.counts([h])[0])
         est, extrapolated = rate, True
-        se = math.sqrt(1.0 / n_u + ((h - u) * slope) ** 2 / k)
-    return ThresholdFit(h, rate, hz, hours, alarms, est, se, extrapolated, slope, u, k, kind,
+        se = math.sqrt((1.0 + ((h - u) * slope) ** 2) / n_u)
+    return ThresholdFit(h, rate, hz, hours, alarms, est, se, extrapolated, slope, u, n_u, kind,
                         tuple(float(v) for v in thresholds), tuple(float(c) / hours for c in counts))
 
 
@@ -676,8 +690,9 @@ def arl0_siegmund(h: float, mu: float, sigma2: float) -> float:
         ARL ~= (exp(x) - 1 - x) / (2 mu^2 / sigma2),  x = -2 mu h' / sigma2,  h' = h + 1.166 sigma
 
     (``h'^2 / sigma2`` at mu = 0), the overshoot over each boundary corrected by 0.583 sigma
-    (D. Siegmund, *Sequential Analysis: Tests and Confidence Intervals*, Springer 1985, ch. X;
-    M. Basseville & I. Nikiforov, *Detection of Abrupt Changes*, Prentice Hall 1993, sec. 5.2).
+    (D. Siegmund, *Sequential Analysis: Tests and Confidence Intervals*, Springer 1985, its
+    corrected diffusion approximations; M. Basseville & I. Nikiforov, *Detection of Abrupt
+    Changes: Theory and Application*, Prentice Hall 1993, ch. 5).
     With the no-fault mean (mu < 0) it is ARL0, the mean samples between false alarms of one
     statistic (``dof`` independent joints alarm about ``dof`` times as often); with the faulty
     mean (mu > 0), the mean delay. On Gaussian walks it is within about 1 % of a simulation for
@@ -751,13 +766,13 @@ class ChangeParams:
 
     def __post_init__(self):
         if not isinstance(self.kind, str):
-            raise ValueError(f"change.kind must be one of {', '.join(KINDS)}; got {self.kind!r}"[:300])
-        _checks.one_of("change.kind", self.kind, KINDS)
-        self.false_alarms_per_hour = _positive("change.false_alarms_per_hour", self.false_alarms_per_hour)
+            raise ValueError(f"decision.name must be one of {', '.join(KINDS)}; got {self.kind!r}"[:300])
+        _checks.one_of("decision.name", self.kind, KINDS)
+        self.false_alarms_per_hour = _positive("decision.false_alarms_per_hour", self.false_alarms_per_hour)
         if self.threshold is not None:
-            self.threshold = _positive("change.threshold", self.threshold)
+            self.threshold = _positive("decision.threshold", self.threshold)
         if not isinstance(self.reset_after_alarm, bool):
-            raise ValueError(f"change.reset_after_alarm must be true or false, got {self.reset_after_alarm!r}"[:300])
+            raise ValueError(f"decision.reset_after_alarm must be true or false, got {self.reset_after_alarm!r}"[:300])
 
     def threshold_from(self, fit: Optional[ThresholdFit]) -> float:
         """The threshold in force: ``threshold`` if set, else the fit's h (one-line refusal without
@@ -765,8 +780,8 @@ class ChangeParams:
         if self.threshold is not None:
             return self.threshold
         if fit is None:
-            raise ValueError("change.threshold is null and no threshold fit is stored: fit one (threshold_for_rate) "
-                             "or give change.threshold")
+            raise ValueError("decision.threshold is null and no threshold fit is stored: fit one (threshold_for_rate) "
+                             "or give decision.threshold")
         if fit.kind != self.kind:
-            raise ValueError(f"the stored threshold fit is for change.kind={fit.kind}, not {self.kind}")
+            raise ValueError(f"the stored threshold fit is for decision.name={fit.kind}, not {self.kind}")
         return fit.h

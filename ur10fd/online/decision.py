@@ -251,3 +251,79 @@ class JointHysteresis:
                 state[j] = 0
         self.state[:] = state
         return sum(state)
+
+
+# --------------------------------------------------------------------------------------------
+# decision=cusum: Page's CUSUM on the posteriors' evidence (ur10fd.online.change)
+# --------------------------------------------------------------------------------------------
+#: Posteriors below this are floored before their log (a float64 softmax underflows to 0 at ~1e-308).
+POSTERIOR_FLOOR = 1e-300
+
+
+class CusumDecision:
+    """``decision=cusum``: one CUSUM statistic per joint (:class:`ur10fd.online.change.CusumStream`)
+    over the per-sample log-likelihood ratios ``log p_j - log p_0 - (log prior_j - log prior_0)``
+    of the posteriors (``log_prior`` (C,): the prior they carry, zeros for uniform), with the
+    interface of :class:`DecisionLogic`: ``update(post (C,), predicted)`` -> decided class.
+
+    The decision starts at no fault and is the joint of the last alarm from its sample on (an
+    alarm stays until the operator resets the monitor); with ``reset_after_alarm`` the statistics
+    restart from 0 after each alarm (renewal: the fitted rate's convention), else they hold.
+    ``alarms``: every :class:`~ur10fd.online.change.Alarm`, sample indices since the last
+    :meth:`reset`. A sample whose posteriors are not finite is a diagnosis failure: no evidence,
+    the clock advances (:data:`DIAGNOSIS_FAILED`, counted in ``failures``)."""
+
+    def __init__(self, n_classes: int, threshold, log_prior=None, reset_after_alarm: bool = False):
+        from ur10fd.online.change import CusumStream
+
+        self.n_classes = int(n_classes)
+        prior = np.zeros(self.n_classes) if log_prior is None else np.asarray(log_prior, dtype=np.float64)
+        if prior.shape != (self.n_classes,) or not np.isfinite(prior).all():
+            raise ValueError(f"log_prior must be {self.n_classes} finite numbers, got shape {prior.shape}")
+        self._offset = prior[1:] - prior[0]
+        self.threshold, self.reset_after_alarm = threshold, bool(reset_after_alarm)
+        self._make = lambda: CusumStream(threshold, self.n_classes - 1)
+        self._lp = np.empty(self.n_classes)
+        self._llr = np.empty(self.n_classes - 1)
+        self.reset()
+
+    def reset(self) -> None:
+        self.stream = self._make()
+        self.decision = self.held = NO_FAULT
+        self.failures = 0
+        self.alarms: list = []
+
+    @property
+    def statistic(self) -> np.ndarray:
+        """(dof,) each joint's statistic after the last sample (a view)."""
+        return self.stream.statistic
+
+    def update(self, post: np.ndarray, predicted: int) -> int:
+        if predicted == DIAGNOSIS_FAILED or not math.isfinite(post[predicted]):
+            self.failures += 1
+            self.stream.skip()
+            self.decision = DIAGNOSIS_FAILED
+            return DIAGNOSIS_FAILED
+        lp = self._lp
+        lp[:] = post  # float64 first: a float32 posterior would floor the floor itself to 0
+        np.maximum(lp, POSTERIOR_FLOOR, out=lp)
+        np.log(lp, out=lp)
+        np.subtract(lp[1:], lp[0], out=self._llr)
+        self._llr -= self._offset
+        alarm = self.stream.step(self._llr)
+        if alarm is not None:
+            self.alarms.append(alarm)
+            self.held = alarm.joint
+            if self.reset_after_alarm:
+                self.stream.reset()
+        self.decision = self.held
+        return self.held
+
+
+def posterior_llr(post, log_prior=None):
+    """(N, C) posteriors -> (N, C - 1) the log-likelihood ratios :class:`CusumDecision` sums, in
+    the same float64 operations (floored at :data:`POSTERIOR_FLOOR`), batched."""
+    P = np.asarray(post, dtype=np.float64)
+    prior = np.zeros(P.shape[-1]) if log_prior is None else np.asarray(log_prior, dtype=np.float64)
+    lp = np.log(np.maximum(P, POSTERIOR_FLOOR))
+    return (lp[..., 1:] - lp[..., :1]) - (prior[1:] - prior[0])
