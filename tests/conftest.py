@@ -63,3 +63,19 @@ def tiny_checkpoint(tmp_path_factory):
                                                           "trainer.progress=none"])
         jobs.train(cfg, out)
     return ckpt
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Heaviest test files first (tests/weights.json, ``scripts/test_weights.py``), each file's tests
+    in their own order: ``--dist loadfile`` hands the files out in this order, so the two workers of
+    ``make test`` end together. A file not in the weights goes last; the order changes no result."""
+    path = REPO / "tests" / "weights.json"
+    try:
+        weights = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return
+    rank = {}
+    for i, item in enumerate(items):
+        name = item.nodeid.split("::", 1)[0]
+        rank.setdefault(name, (-float(weights.get(name, 0.0)), i))
+    items.sort(key=lambda it: rank[it.nodeid.split("::", 1)[0]])

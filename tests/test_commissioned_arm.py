@@ -34,7 +34,7 @@ def _monitor(out: Path, ov: list, joint: int) -> dict:
 
 @pytest.fixture(scope="module")
 def arm(tmp_path_factory):
-    """A true arm commissioned from 60 s; three 12 s runs (healthy, 0.5 deg on joint 2, 0.1 deg on
+    """A true arm commissioned from 60 s; three 8 s runs (healthy, 0.5 deg on joint 2, 0.1 deg on
     joint 3) monitored three ways: the true arm through its commissioning, the true arm with the
     nominal model (the tracker's true registration, marker and clock given), and the exact nominal
     arm with the true registration (the reference)."""
@@ -47,8 +47,8 @@ def arm(tmp_path_factory):
     out = {"dir": d, "path": path, "run": run, "true": true, "runs": {}}
     nominal = load_robot("ur10")
     for name, joint, deg in RUNS:
-        s_true, _ = simulate(d / name / "true", true, seed=21, duration_s=12.0, joint=joint, fault_deg=deg)
-        s_nom, _ = simulate(d / name / "nominal", nominal, seed=21, duration_s=12.0, joint=joint, fault_deg=deg)
+        s_true, _ = simulate(d / name / "true", true, seed=21, duration_s=8.0, joint=joint, fault_deg=deg)
+        s_nom, _ = simulate(d / name / "nominal", nominal, seed=21, duration_s=8.0, joint=joint, fault_deg=deg)
         out["runs"][name] = {
             "sim": s_true,
             "commissioned": _monitor(d / name / "m_commissioned", overrides(s_true, path), joint),
@@ -194,6 +194,7 @@ def test_a_real_arm_it_cannot_simulate_is_refused_in_one_line(extra, what):
     assert what in str(e.value) and "\n" not in str(e.value)
 
 
+@pytest.mark.slow  # make test-all (CI): three evaluations; experiments/commissioning.md measures it over 4 arms
 def test_the_arms_own_kinematics_bring_back_the_nominal_arms_accuracy(tmp_path):
     """evaluate ``workspace`` on 3 held-out motions of a real arm: knowing only the nominal model it
     is far below its accuracy on the exact nominal arm with the same noise; given the arm's own

@@ -21,7 +21,6 @@ D19 exported files carry a digest, D20 the exported TorchScript answers without 
 Tiny configs (50 Hz, a few epochs, no TensorBoard) keep the file under ~40 s."""
 
 import builtins
-import contextlib
 import errno
 import hashlib
 import io
@@ -30,12 +29,10 @@ import logging
 import os
 import shlex
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
 import torch
-from hydra.core.global_hydra import GlobalHydra
 
 from ur10fd.config.schema import register_schema
 from ur10fd.io import checkpoint
@@ -43,47 +40,13 @@ from ur10fd.jobs import entry
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # torch.jit is deprecated in torch 2.13
 
+from entry_points import main_in_process  # noqa: E402
+
 register_schema()
 
 #: a tiny training job: 50 Hz, a checkpoint every epoch, no early stop, no TensorBoard, no figures
 TINY = ["freq=50", "trainer.max_epochs=4", "trainer.patience=100", "trainer.checkpoint_every=1",
         "trainer.figures=false", "trainer.tensorboard=false", "trainer.progress=none"]
-
-
-def main_in_process(module: str, args) -> tuple[int, str, str]:
-    """``python -m <module> *args`` in this process: (exit status, stdout, stderr); an exception
-    that escapes is shown as the interpreter would (a traceback on stderr, status 1). Hydra's
-    global state, the root logger and ``sys.argv`` are restored after."""
-    import importlib
-    import traceback
-
-    mod = importlib.import_module(module)
-    root = logging.getLogger()
-    handlers, level = root.handlers[:], root.level
-    out, err = io.StringIO(), io.StringIO()
-    argv, sys.argv = sys.argv, [module, *args]
-    code = 0
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                mod.main()
-            except SystemExit:
-                raise
-            except BaseException:  # noqa: BLE001 - what `python -m` would print
-                traceback.print_exc(file=sys.stderr)
-                code = 1
-    except SystemExit as exc:
-        code = 0 if exc.code is None else exc.code
-    finally:
-        sys.argv = argv
-        GlobalHydra.instance().clear()
-        for h in root.handlers:
-            if h not in handlers:
-                with contextlib.suppress(OSError):  # a log file on the "full disk" (as logging.shutdown)
-                    h.close()
-        root.handlers[:] = handlers
-        root.setLevel(level)
-    return code, out.getvalue(), err.getvalue()
 
 
 def error_lines(err: str) -> list[str]:

@@ -1,11 +1,10 @@
 """Kinematics: the committed URDFs are generated from their DH tables, and their FK equals the closed-form DH product."""
 
 import math
-import subprocess
-import sys
 
 import pytest
 import torch
+from entry_points import script_in_process
 
 from ur10fd.sim.kinematics import (
     DEFAULT_URDF,
@@ -52,19 +51,18 @@ def test_committed_urdf_is_generated_from_dh_table():
     assert DEFAULT_URDF.read_text() == dh_to_urdf(UR10_DH, "ur10")
     for name, dh in DH_TABLES.items():
         assert (DEFAULT_URDF.parent / f"{name}.urdf").read_text() == dh_to_urdf(dh, name), name
-    r = subprocess.run([sys.executable, "scripts/make_ur10_urdf.py", "--check"], cwd=DEFAULT_URDF.parent.parent,
-                       capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert r.stdout.count("up to date") == len(DH_TABLES)
+    code, out, err = script_in_process(DEFAULT_URDF.parent.parent / "scripts" / "make_ur10_urdf.py", ["--check"])
+    assert code == 0, out + err
+    assert out.count("up to date") == len(DH_TABLES)
 
 
 def test_check_reports_a_stale_urdf(tmp_path):
     for name, dh in DH_TABLES.items():
         (tmp_path / f"{name}.urdf").write_text(dh_to_urdf(dh, name))
     (tmp_path / "ur5.urdf").write_text(dh_to_urdf(DH_TABLES["ur5"], "ur5").replace("0.39225", "0.3922"))
-    r = subprocess.run([sys.executable, "scripts/make_ur10_urdf.py", "--check", "--dir", str(tmp_path)],
-                       cwd=DEFAULT_URDF.parent.parent, capture_output=True, text=True)
-    assert r.returncode == 1 and "ur5.urdf: STALE" in r.stdout and r.stdout.count("up to date") == len(DH_TABLES) - 1
+    code, out, _ = script_in_process(DEFAULT_URDF.parent.parent / "scripts" / "make_ur10_urdf.py",
+                                     ["--check", "--dir", str(tmp_path)])
+    assert code == 1 and "ur5.urdf: STALE" in out and out.count("up to date") == len(DH_TABLES) - 1
 
 
 def test_tilted_axis_and_fixed_joints_match_pytorch_kinematics(tmp_path):

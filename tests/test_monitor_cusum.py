@@ -61,6 +61,7 @@ def test_a_fault_is_alarmed_on_its_joint_with_its_onset(tmp_path):
     assert s["finding"]["faulty_joints"] == [2]
 
 
+@pytest.mark.slow  # make test-all (CI): 0.65 h of healthy motion simulated and monitored
 def test_the_chosen_false_alarm_rate_holds_on_healthy_motion_it_was_not_fitted_on(tmp_path):
     """A rate high enough to count (60 per hour), restarting after each alarm, on 0.15 h of a
     healthy motion the fit never saw: the alarms counted are the chosen rate's, within the Poisson

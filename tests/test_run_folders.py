@@ -1,7 +1,9 @@
 """Run folders never collide and are never reused silently: unique default folders, a rerun into a
 folder with an earlier run refused in one line (or, with overwrite=true, the earlier run moved
 aside whole), evaluate never writing into a training run's folder, stale temporary files removed,
-the same rules for a sweep's folder. Every test runs the real entry points in subprocesses."""
+the same rules for a sweep's folder. The real entry points: in subprocesses where processes
+matter (two jobs at once), else in this process
+(:func:`entry_points.main_in_process`: the same ``main``, its imports paid once)."""
 
 import hashlib
 import json
@@ -12,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from entry_points import main_in_process
 
 REPO = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(REPO))
@@ -41,8 +44,8 @@ def one_line(stderr: str) -> str:
 def first_run(tmp_path_factory):
     """A complete tiny training run in a folder of its own (copied by each test)."""
     base = tmp_path_factory.mktemp("first")
-    r = cli("train", TINY + [f"hydra.run.dir={base / 'run'}"], base)
-    assert r.returncode == 0, r.stderr[-2000:]
+    code, _, err = main_in_process("ur10fd.train", TINY + [f"hydra.run.dir={base / 'run'}"])
+    assert code == 0, err[-2000:]
     return base / "run"
 
 
@@ -79,9 +82,9 @@ def test_rerun_is_refused_in_one_line_and_leaves_the_run_intact(run_copy, tmp_pa
     for p in stale:  # what a kill in the middle of an atomic write leaves
         p.write_bytes(b"")
     before = {k: v for k, v in snapshot(run_copy).items() if not k.endswith(".tmp")}
-    r = cli("train", TINY + [f"hydra.run.dir={run_copy}"], tmp_path)
-    assert r.returncode == 2
-    line = one_line(r.stderr)
+    code, _, err = main_in_process("ur10fd.train", TINY + [f"hydra.run.dir={run_copy}"])
+    assert code == 2
+    line = one_line(err)
     assert line.startswith("ur10fd.train: error: ") and str(run_copy) in line and "overwrite=true" in line
     assert snapshot(run_copy) == before  # .hydra and the log too: refused before Hydra wrote anything
     assert not any(p.exists() for p in stale)  # stale temporary files are removed on the next start
@@ -117,9 +120,10 @@ def test_evaluate_never_writes_into_a_training_run(run_copy, tmp_path):
     before = snapshot(run_copy)
     ckpt = run_copy / "checkpoints" / "best.pt"
     # refused even with overwrite=true: an evaluation neither writes into nor moves a training run
-    r = cli("evaluate", [f"checkpoint={ckpt}", f"hydra.run.dir={run_copy}", "overwrite=true"], tmp_path)
-    assert r.returncode == 2
-    line = one_line(r.stderr)
+    code, _, err = main_in_process("ur10fd.evaluate", [f"checkpoint={ckpt}", f"hydra.run.dir={run_copy}",
+                                                       "overwrite=true"])
+    assert code == 2
+    line = one_line(err)
     assert line.startswith("ur10fd.evaluate: error: ") and str(run_copy) in line and "training run" in line
     assert snapshot(run_copy) == before  # metrics.json, .hydra, the log: untouched
     assert not list(tmp_path.glob("run.prev-*"))
@@ -132,10 +136,11 @@ def test_a_folder_held_by_a_running_job_is_refused(tmp_path):
     run.mkdir()
     with open(run / ".ur10fd.lock", "w") as held:  # what a running job holds for its whole run
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        r = cli("train", TINY + ["overwrite=true", f"hydra.run.dir={run}"], tmp_path)
-    assert r.returncode == 2
-    assert one_line(r.stderr) == f"ur10fd.train: error: {run} is in use by another running job: give this one " \
-                                 "another hydra.run.dir (or leave it unset)"
+        # flock locks belong to open files: this process's own second open is refused as another's would be
+        code, _, err = main_in_process("ur10fd.train", TINY + ["overwrite=true", f"hydra.run.dir={run}"])
+    assert code == 2
+    assert one_line(err) == f"ur10fd.train: error: {run} is in use by another running job: give this one " \
+                            "another hydra.run.dir (or leave it unset)"
     assert [p.name for p in run.iterdir()] == [".ur10fd.lock"] and not list(tmp_path.glob("run.prev-*"))
 
 

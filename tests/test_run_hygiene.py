@@ -9,10 +9,8 @@ named with their split.
 Everything runs in this process: the pure functions directly, the Hydra entry point
 (``ur10fd.train.main``) with a patched ``sys.argv`` on tiny configs (50 Hz, a few epochs)."""
 
-import contextlib
 import csv
 import hashlib
-import io
 import json
 import logging
 import shlex
@@ -40,6 +38,8 @@ TINY = ["freq=50", "trainer.max_epochs=3", "trainer.patience=100", "trainer.figu
 QUIET = ["freq=50", "trainer.max_epochs=1", "trainer.figures=false", "trainer.tensorboard=false",
          "trainer.progress=none"]
 
+from entry_points import main_in_process  # noqa: E402
+
 register_schema()
 
 
@@ -49,30 +49,8 @@ def make_cfg(overrides=()):
 
 
 def train_main(args) -> tuple[int, str, str]:
-    """``python -m ur10fd.train *args`` in this process: (exit status, stdout, stderr). Hydra's
-    global state, the root logger (Hydra's job logging) and ``sys.argv`` are restored after."""
-    import ur10fd.train
-
-    root = logging.getLogger()
-    handlers, level = root.handlers[:], root.level
-    out, err = io.StringIO(), io.StringIO()
-    argv = sys.argv
-    sys.argv = ["ur10fd.train", *args]
-    code = 0
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            ur10fd.train.main()
-    except SystemExit as exc:
-        code = 0 if exc.code is None else exc.code
-    finally:
-        sys.argv = argv
-        GlobalHydra.instance().clear()
-        for h in root.handlers:
-            if h not in handlers:
-                h.close()
-        root.handlers[:] = handlers
-        root.setLevel(level)
-    return code, out.getvalue(), err.getvalue()
+    """``python -m ur10fd.train *args`` in this process (:func:`entry_points.main_in_process`)."""
+    return main_in_process("ur10fd.train", args)
 
 
 def locks(folder: Path) -> list[Path]:

@@ -69,11 +69,15 @@ def test_bad_overrides_fail_with_one_line(args, message):
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
-def test_bad_value_cli_is_one_line_no_traceback(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "ur10fd.train", "freq=-5"], cwd=tmp_path, capture_output=True, text=True,
-                       env=dict(os.environ, PYTHONPATH=str(REPO)))
-    assert r.returncode == 2
-    assert r.stderr.strip() == "ur10fd.train: error: freq=-5.0 is not allowed: must be a sampling rate > 0 Hz"
+def test_bad_value_cli_is_one_line_no_traceback(tmp_path, monkeypatch):
+    """``python -m ur10fd.train freq=-5`` run in this process (tests/test_signals.py runs the entry
+    point as a subprocess): refused by its preflight, before any work."""
+    from entry_points import main_in_process
+
+    monkeypatch.chdir(tmp_path)
+    code, _, err = main_in_process("ur10fd.train", ["freq=-5"])
+    assert code == 2
+    assert err.strip() == "ur10fd.train: error: freq=-5.0 is not allowed: must be a sampling rate > 0 Hz"
     assert not (tmp_path / "outputs").exists()  # stopped before any work
 
 
