@@ -117,3 +117,56 @@ def test_export_of_a_confident_model_with_large_logits(tmp_path, tiny_checkpoint
     info = export(big, tmp_path / "out")
     assert info["check"]["onnx_logits"] <= info["check"]["tolerance"]
     assert info["check"]["tolerance"] > 1e-5  # scaled with the logits
+
+
+def test_a_full_disk_during_export_leaves_the_earlier_export_whole(tmp_path, exported_path, monkeypatch):
+    """Issue 23: the disk fills while the ONNX file is written (a partial file, then ENOSPC): one
+    line, no partial or temporary file, and the earlier export in the folder (overwrite=true)
+    still whole, its files matching its export.json's digests."""
+    import errno
+    import hashlib
+
+    from omegaconf import OmegaConf
+
+    out = tmp_path / "exp"
+    export(exported_path, out, check=False)
+    before = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.iterdir()}
+
+    def full(module, args, f, *a, **kw):
+        Path(f).write_bytes(b"\x08\x07partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(torch.onnx, "export", full)
+    cfg = OmegaConf.structured(ExportConfig(checkpoint=str(exported_path), out_dir=str(out), overwrite=True))
+    with pytest.raises(ValueError) as e:
+        run(cfg, tmp_path / "hydra")
+    assert "No space left on device" in str(e.value) and "\n" not in str(e.value)
+    assert {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.iterdir()} == before
+    meta = json.loads((out / "export.json").read_text())
+    assert meta["sha256"]["onnx"] == before[ONNX_NAME] and meta["sha256"]["torchscript"] == before[TORCHSCRIPT_NAME]
+
+
+@pytest.mark.slow  # make test-all (CI): the shipped sequence model's scenario data set is built for the check
+def test_a_sequence_model_exports_with_digests_and_a_time_axis(tmp_path):
+    """Issue 23: a sequence model (the shipped workspace_seq) exports like a per-sample one:
+    export.json with each file's SHA-256, the files loaded through the digest check, their
+    outputs over (batch, time, F) windows of another length than the export's example equal the
+    checkpoint's causal run of each window."""
+    from ur10fd.io.export import load_torchscript, onnx_session
+
+    info = export("workspace_seq", tmp_path, check=True)
+    assert info["sequence"] and info["input"]["shape"][:2] == ["batch", "time"] and info["sample_hz"] == 125.0
+    assert info["check"]["n_samples"] > 1000
+    d = load_diagnoser("workspace_seq")
+    F = info["input"]["shape"][2]
+    X = torch.randn(3, 57, F, generator=torch.Generator().manual_seed(2), dtype=torch.float64) * 0.1
+    X = X + d.scaler.mean if hasattr(d.scaler, "mean") else X
+    ts = load_torchscript(tmp_path / TORCHSCRIPT_NAME, export_json=tmp_path / "export.json")
+    with torch.no_grad():
+        l_ts, _ = ts(X)
+    ref = torch.stack([d.logits(x) for x in X])  # each window as one motion, causal from its first sample
+    tol = 1e-5 * max(1.0, float(ref.abs().max()))
+    assert l_ts.shape == (3, 57, len(d.class_names)) and float((l_ts - ref).abs().max()) <= tol
+    sess = onnx_session(tmp_path / ONNX_NAME, export_json=tmp_path / "export.json")
+    l_ox, _ = sess.run(["logits", "posteriors"], {"features": X.numpy()})
+    assert float((torch.from_numpy(l_ox) - ref).abs().max()) <= tol  # float32: ~7 digits of the largest logit

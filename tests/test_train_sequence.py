@@ -248,11 +248,19 @@ def test_cli_refusal_exits_2_before_any_work(tmp_path):
 
 
 @pytest.mark.slow  # make test-all (CI): a duplicate or long end-to-end check
-def test_export_refuses_a_sequence_checkpoint_and_the_monitor_one_off_its_rate(gru_run, tmp_path):
-    """export writes per-sample classifiers only; the monitor runs a sequence model at its
-    training rate (20 Hz here) and refuses the default 200 Hz scenario in one line."""
+def test_export_writes_a_sequence_checkpoint_and_the_monitor_refuses_one_off_its_rate(gru_run, tmp_path):
+    """export writes a GRU (its files over (batch, time, F), checked against the checkpoint on
+    windows of another length than the traced example's); the monitor runs a sequence model at
+    its training rate (20 Hz here) and refuses the default 200 Hz scenario in one line."""
     ckpt = gru_run[1] / "checkpoints" / "best.pt"
-    for entry, extra, words in (("export", [], "is a sequence model"), ("monitor", ["onset_s=1.0"], "20")):
+    r = subprocess.run([sys.executable, "-m", "ur10fd.export", f"checkpoint='{ckpt}'",
+                        f"hydra.run.dir={tmp_path / 'export'}"], cwd=tmp_path, capture_output=True, text=True,
+                       env=dict(os.environ, PYTHONPATH=str(REPO)), timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    info = json.loads((tmp_path / "export" / "export.json").read_text())
+    assert info["sequence"] and set(info["sha256"]) == {"torchscript", "onnx"}
+    assert max(v for k, v in info["check"].items() if k.endswith("_logits")) <= info["check"]["tolerance"]
+    for entry, extra, words in (("monitor", ["onset_s=1.0"], "20"),):
         r = subprocess.run([sys.executable, "-m", f"ur10fd.{entry}", f"checkpoint='{ckpt}'", *extra,
                             f"hydra.run.dir={tmp_path / entry}"], cwd=tmp_path, capture_output=True, text=True,
                            env=dict(os.environ, PYTHONPATH=str(REPO)), timeout=120)

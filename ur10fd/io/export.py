@@ -108,43 +108,74 @@ def max_diff(a: torch.Tensor, b: torch.Tensor) -> float:
 def write_export(diagnoser: Diagnoser, out_dir: str | Path, opset: int = 17, source: str = "",
                  check_features: Optional[torch.Tensor] = None) -> dict:
     """Write the TorchScript and ONNX files of ``diagnoser`` into ``out_dir``, checked on
-    ``check_features`` (raw features (M, F); None: not checked); returns the content of
-    ``export.json``."""
+    ``check_features`` (raw features (M, F), a sequence model's (B, T, F); None: not checked);
+    returns the content of ``export.json``. A sequence model's files take ``features`` (batch,
+    time, F), each row one motion run causally from its first sample, and give (batch, time, C).
+
+    The files are written under temporary names, hashed, checked and only then renamed into place,
+    ``export.json`` last: a failure (a full disk, a check that fails) leaves no partial file and
+    no earlier export's files mixed with new ones (the temporary files are removed)."""
     out_dir = Path(out_dir)
     module = inference_module(diagnoser)
     F = module.offset.shape[0]
-    example = torch.zeros(2, F, dtype=torch.float64)
+    sequence = bool(getattr(diagnoser, "sequence", False))
+    example = torch.zeros((2, 16, F) if sequence else (2, F), dtype=torch.float64)
     check_diagnoser(diagnoser, module, example)
+    try:
+        import onnx  # noqa: F401  (the exporter needs it)
+    except ImportError:
+        raise ValueError("ONNX export needs the onnx package (pip install onnx onnxruntime)") from None
     out_dir.mkdir(parents=True, exist_ok=True)
     ts_path, onnx_path = out_dir / TORCHSCRIPT_NAME, out_dir / ONNX_NAME
-    with torch.no_grad(), warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # torch 2.13 deprecates TorchScript; it still works
-        scripted = torch.jit.trace(module, (example,), check_trace=False)
-        scripted.save(str(ts_path))
-        try:
-            import onnx  # noqa: F401  (the exporter needs it)
-        except ImportError:
-            raise ValueError("ONNX export needs the onnx package (pip install onnx onnxruntime)") from None
-        with warnings.catch_warnings():
+    ts_tmp, onnx_tmp = out_dir / f".{TORCHSCRIPT_NAME}.tmp", out_dir / f".{ONNX_NAME}.tmp"
+    axes = {0: "batch", 1: "time"} if sequence else {0: "batch"}
+    try:
+        with torch.no_grad(), warnings.catch_warnings():
+            # torch 2.13 deprecates TorchScript (it still works); a sequence model's shape checks warn when traced
             warnings.simplefilter("ignore")
-            torch.onnx.export(module, (example,), str(onnx_path), dynamo=False, opset_version=int(opset),
-                              input_names=["features"], output_names=["logits", "posteriors"],
-                              dynamic_axes={"features": {0: "batch"}, "logits": {0: "batch"},
-                                            "posteriors": {0: "batch"}})
+            scripted = torch.jit.trace(module, (example,), check_trace=False)
+            scripted.save(str(ts_tmp))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                torch.onnx.export(module, (example,), str(onnx_tmp), dynamo=False, opset_version=int(opset),
+                                  input_names=["features"], output_names=["logits", "posteriors"],
+                                  dynamic_axes={"features": axes, "logits": axes, "posteriors": axes})
+        digests = {"torchscript": file_sha256(ts_tmp), "onnx": file_sha256(onnx_tmp)}
+        check = (verify(diagnoser, ts_tmp, onnx_tmp, check_features, sha256=digests)
+                 if check_features is not None else None)
+        ts_tmp.replace(ts_path)
+        onnx_tmp.replace(onnx_path)
+    finally:
+        for p in (ts_tmp, onnx_tmp):
+            p.unlink(missing_ok=True)
+    shape = ["batch", "time", F] if sequence else ["batch", F]
     info = {
         "source": source or diagnoser.source, "kind": diagnoser.kind, "feature": diagnoser.feature,
         "feature_names": list(diagnoser.scaler.feature_names) or None, "class_names": diagnoser.class_names,
-        "input": {"name": "features", "shape": ["batch", F], "dtype": "float64", "units": "feature units (raw)"},
+        "sequence": sequence,
+        "input": {"name": "features", "shape": shape, "dtype": "float64", "units": "feature units (raw)"},
         "outputs": {"logits": str(module.dtype).replace("torch.", ""), "posteriors": str(module.dtype).replace("torch.", "")},
         "torchscript": str(ts_path), "onnx": str(onnx_path),
-        "sha256": {"torchscript": file_sha256(ts_path), "onnx": file_sha256(onnx_path)}, "opset": int(opset),
+        "sha256": digests, "opset": int(opset),
         "scaler": _scaler_info(diagnoser.scaler),
         "calibration": diagnoser.calibration.summary(),
     }
-    if check_features is not None:
-        info["check"] = verify(diagnoser, ts_path, onnx_path, check_features, sha256=info["sha256"])
+    if sequence:
+        info["sample_hz"] = diagnoser.sample_hz  # the rate its time axis must have (the training rate)
+    if check is not None:
+        info["check"] = check
     write_json(out_dir / "export.json", info)
     return info
+
+
+def reference_logits(diagnoser: Diagnoser, X: torch.Tensor) -> torch.Tensor:
+    """The checkpoint's own logits of raw features ``X``: (M, F) -> (M, C) (:meth:`Diagnoser.logits`),
+    or a sequence model's (B, T, F) -> (B, T, C), each row one motion from its first sample."""
+    if X.ndim == 3:
+        dtype = next(diagnoser.model.parameters()).dtype
+        with torch.no_grad():
+            return diagnoser.model(diagnoser.scaler(X.to(torch.float64)).to(dtype))
+    return diagnoser.logits(X)
 
 
 def inference_module(diagnoser: Diagnoser) -> DeployedDiagnoser:
@@ -269,8 +300,8 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor
     or infinite output, the checkpoint's or a file's, is a failure (:func:`max_diff`: ``inf``).
     ``sha256`` (``{"torchscript": ..., "onnx": ...}``, as :func:`write_export` records them): each
     file is checked against its digest before it is run (:func:`checked_bytes`)."""
-    ref_logits = diagnoser.logits(X)
-    bad = torch.nonzero(~torch.isfinite(ref_logits).all(dim=-1)).flatten()
+    ref_logits = reference_logits(diagnoser, X)
+    bad = torch.nonzero(~torch.isfinite(ref_logits).reshape(-1, ref_logits.shape[-1]).all(dim=-1)).flatten()
     if bad.numel():
         raise ValueError(f"the checkpoint's own logits are not finite on {bad.numel()} of {X.shape[0]} check samples "
                          f"(sample {int(bad[0])} first); the files are written but cannot be verified")
@@ -285,7 +316,7 @@ def verify(diagnoser: Diagnoser, ts_path: Path, onnx_path: Path, X: torch.Tensor
             ts = torch.jit.load(str(ts_path))
     with torch.no_grad():
         l_ts, p_ts = ts(X)
-    out = {"n_samples": int(X.shape[0]), "tolerance": tol,
+    out = {"n_samples": int(X.shape[:-1].numel()), "tolerance": tol,
            "torchscript_logits": max_diff(l_ts, ref_logits), "torchscript_posteriors": max_diff(p_ts, ref_post)}
     try:
         import onnxruntime as ort

@@ -26,18 +26,29 @@ def check_set(diagnoser: Diagnoser) -> torch.Tensor:
     g = torch.Generator().manual_seed(0)
     span = ds.X.max(0).values - ds.X.min(0).values
     wide = ds.X[:64] + (torch.rand(64, ds.X.shape[1], generator=g, dtype=torch.float64) - 0.5) * 4 * span
-    return torch.cat((ds.X, wide))
+    X = torch.cat((ds.X, wide))
+    if not diagnoser.sequence:
+        return X
+    # a sequence model: windows of consecutive samples (B, T, F), T unlike the export's example (16),
+    # so a time length baked into a traced file shows as a difference
+    T = SEQUENCE_CHECK_LEN
+    n = (ds.X.shape[0] // T) * T
+    windows = ds.X[:n].reshape(-1, T, ds.X.shape[1])
+    return torch.cat((windows, wide[: (64 // T) * T].reshape(-1, T, ds.X.shape[1])))
+
+
+#: The time length of a sequence model's check windows, samples.
+SEQUENCE_CHECK_LEN = 40
 
 
 def export(checkpoint: str | Path, out_dir: str | Path, opset: int = 17, check: bool = True) -> dict:
     """TorchScript and ONNX files of ``checkpoint`` (a ``.pt``, the exported JSON or a shipped
-    model's name) in ``out_dir``, checked against it on :func:`check_set` unless ``check=False``;
-    returns the content of ``export.json``."""
+    model's name; a per-sample or a sequence ``fault_class`` model) in ``out_dir``, checked against
+    it on :func:`check_set` unless ``check=False``; returns the content of ``export.json``."""
     diagnoser = load_diagnoser(checkpoint)
-    if not diagnoser.returns_posteriors:
-        kind = "a sequence model" if diagnoser.sequence else f"a task={diagnoser.task_name} model"
-        raise ValueError(f"checkpoint={str(checkpoint)!r} is {kind}: export writes per-sample fault_class models "
-                         "(a sequence model: ur10fd.learn.sequence.script / export_onnx)")
+    if diagnoser.task_name != "fault_class":
+        raise ValueError(f"checkpoint={str(checkpoint)!r} is a task={diagnoser.task_name} model: export writes "
+                         "fault_class models (their logits and class posteriors)")
     return write_export(diagnoser, out_dir, opset, str(checkpoint), check_set(diagnoser) if check else None)
 
 
