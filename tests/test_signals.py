@@ -146,3 +146,24 @@ def test_kill_9_leaves_whole_files_and_a_last_pt_that_resumes(tmp_path):
     assert Path(m["config"]["resume"]) == prev[0] / "checkpoints" / "last.pt"
     assert not list(run.rglob("*.tmp")) and not list(prev[0].rglob("*.tmp"))
     assert checkpoint.load(run / "checkpoints" / "last.pt")["epoch"] == killed_at + 2
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143),
+                                         pytest.param(signal.SIGINT, 130, marks=pytest.mark.slow)])
+def test_a_signal_between_the_preflight_and_the_job_is_one_line(tmp_path, sig, status):
+    """Issue 23: a signal after the preflight, while Hydra starts (before any job or launcher takes
+    the signals), ends in one line and 128 + the signal, not a silent kill or a traceback. The
+    process sends it to itself right after the preflight, where Hydra's start-up would be."""
+    code = ("import os, signal, sys, time\n"
+            "from ur10fd.config.schema import validate\n"
+            "from ur10fd.jobs.entry import preflight\n"
+            "preflight('ur10fd.train', ['-m', 'seed=0,1', 'freq=50'], 'train', validate)\n"
+            f"os.kill(os.getpid(), {int(sig)})\n"
+            "time.sleep(30)\n"
+            "print('not stopped')\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60)
+    assert r.returncode == status, r.stderr[-2000:]
+    lines = r.stderr.strip().splitlines()
+    assert lines == [f"ur10fd.train: interrupted by {signal.Signals(sig).name} outside a running job (at start-up, "
+                     "or after the last job ended): no job's files were being written"], r.stderr
+    assert "not stopped" not in r.stdout and not list(tmp_path.iterdir())

@@ -654,6 +654,24 @@ class SignalHandlers:
         raise NotImplementedError
 
 
+class StartupSignals(SignalHandlers):
+    """SIGTERM / SIGINT between the preflight and the first job (Hydra's start-up, a sweep's
+    composition before its launcher takes the signals over, and after the last job): one line,
+    ``<prog>: interrupted by SIGTERM outside a running job ...``, and exit 128 + the signal (nothing has been written by a job;
+    the default action would kill the process without a word). A job's :class:`JobSignals` and a
+    launcher's handlers replace these while they run and put them back after."""
+
+    def __init__(self, prog: str) -> None:
+        self.prog = prog
+        self._previous: dict = {}
+
+    def _handle(self, signum: int, frame) -> None:
+        name = signal.Signals(signum).name
+        print(f"{self.prog}: interrupted by {name} outside a running job (at start-up, or after the last job "
+              "ended): no job's files were being written", file=sys.stderr, flush=True)
+        sys.exit(128 + signum)
+
+
 class JobSignals(SignalHandlers):
     """SIGTERM / SIGINT for one job: a signal raises :class:`Interrupted` at once, except inside
     :meth:`deferred` where it only sets :attr:`signum` (the trainer asks :meth:`requested` at each
@@ -1041,6 +1059,7 @@ def preflight(prog: str, args: list[str], config_name: str, check: Callable[[Dic
     except KeyboardInterrupt:  # Ctrl-C while the overrides are checked: nothing has started
         print(f"{prog}: interrupted by SIGINT before the job started", file=sys.stderr)
         sys.exit(130)
+    StartupSignals(prog).install()  # until a job or a launcher takes the signals over
 
 
 def _values(ov) -> list:
