@@ -211,3 +211,15 @@ def test_the_arms_own_kinematics_bring_back_the_nominal_arms_accuracy(tmp_path):
         acc[name] = evaluate(compose_config("evaluate", ov), tmp_path / name, ov)["metrics"]["accuracy"]
     assert acc["own_calibration"] >= acc["exact_nominal"] - WITHIN, acc
     assert acc["nominal_model"] < acc["exact_nominal"] - 0.3, acc
+
+
+def test_a_commissioning_with_a_simulated_true_arm_in_base_frame_is_refused(arm):
+    """The trap: a commissioned arm is expressed in its tracker's gauge, so scoring it against a true
+    arm simulated in the base frame would call gauge offsets faults; refused in one line that says
+    how to simulate it instead."""
+    from ur10fd.config.build import build_scenario
+
+    with pytest.raises(ValueError) as e:
+        build_scenario(compose_config("evaluate", ["checkpoint=workspace", f"commissioning={arm['path']}",
+                                                   "measurement=real_arm"]))
+    assert "is not allowed: a commissioned arm is its tracker's view" in str(e.value) and "\n" not in str(e.value)

@@ -108,7 +108,15 @@ def build_scenario(cfg: DictConfig, own_motion: bool = True) -> Scenario:
         raise ValueError(f"trajectory has {traj.dof} joints but robot {cfg.robot.urdf!r} has {robot.dof}: give "
                          f"trajectory.start_deg and end_deg {robot.dof} values each, or a motion made for the arm "
                          "with features that work across motions (trajectory=random features=residual)")
-    sc = Scenario(robot, traj, build("fault", cfg.fault), build("measurement", cfg.measurement),
+    measurement = build("measurement", cfg.measurement)
+    if cf is not None and (getattr(measurement, "true_arm_seed", None) is not None
+                           or getattr(measurement, "true_calibration", None)):
+        raise ValueError(f"commissioning={cfg.commissioning} with measurement.true_arm_seed / true_calibration is not "
+                         "allowed: a commissioned arm is its tracker's view of the arm (the registration and marker "
+                         "absorb what a run cannot identify), not the arm in its base frame; simulate the tracker's "
+                         "files (ur10fd.io.tracker.simulate_streams) and give them with log= recording.pose_log= "
+                         "commissioning= (experiments/commissioning.py does)")
+    sc = Scenario(robot, traj, build("fault", cfg.fault), measurement,
                   build("features", cfg.features), float(cfg.freq), cf)
     check_meaningful(sc, cfg, own_motion)
     return sc
