@@ -256,3 +256,25 @@ def test_bad_sizes_and_inputs_are_one_line(name):
         s.step(torch.zeros(1, 5))
     with pytest.raises(ValueError, match="reset takes batch >= 1"):
         s.reset(0)
+
+
+def test_a_sequence_model_without_a_streaming_form_is_refused_in_one_line():
+    """Issue 19: the monitor's per-sample step of a sequence model that has no stream says so in one
+    line, not a bare NotImplementedError."""
+    import pytest as _pytest
+    import torch as _torch
+
+    from ur10fd.learn.sequence import SequenceModel
+    from ur10fd.online.npstream import TorchStep
+
+    class NoStream(SequenceModel):
+        def __init__(self):
+            super().__init__(4, 3, False)
+            self.lin = _torch.nn.Linear(4, 3)
+
+        def forward(self, x):
+            return self.lin(self._mapped(x))
+
+    with _pytest.raises(ValueError) as e:
+        TorchStep(NoStream(), sequence=True)
+    assert "has no streaming form" in str(e.value) and "\n" not in str(e.value)

@@ -327,7 +327,12 @@ class TorchStep:
         self.dtype = next(model.parameters()).dtype
         self.model = model
         with torch.inference_mode():
-            self.stream = model.streaming() if sequence else None
+            try:
+                self.stream = model.streaming() if sequence else None
+            except NotImplementedError:
+                raise ValueError(f"the sequence model {type(model).__name__} has no streaming form (its streaming() "
+                                 "is not implemented): the monitor runs a model one sample at a time; give it one "
+                                 "(ur10fd.learn.sequence: reset(batch), step(x)) or score it with evaluate") from None
 
     def reset(self) -> None:
         if self.stream is not None:
