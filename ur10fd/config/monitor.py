@@ -131,14 +131,12 @@ def _num(v) -> bool:
 def check_recording_formats(r) -> None:
     """The ``recording.*`` keys that say how a log is written (delimiter, pose format, units, gap
     factor, line length): one line naming the first wrong one (the monitor's and commissioning's)."""
-    if r.delimiter not in ("auto", "comma", "space"):
-        _fail("recording.delimiter", r.delimiter, "one of auto, comma, space")
-    if r.pose_format not in ("rotvec", "quat_wxyz", "quat_xyzw"):
-        _fail("recording.pose_format", r.pose_format, "one of rotvec, quat_wxyz, quat_xyzw")
-    if r.position_unit not in ("m", "mm"):
-        _fail("recording.position_unit", r.position_unit, "one of m, mm")
-    if r.time_unit not in ("s", "ms", "us", "ns"):
-        _fail("recording.time_unit", r.time_unit, "one of s, ms, us, ns")
+    from ur10fd.io.robot_log import DELIMITERS, POSE_FORMATS, POSITION_UNITS, TIME_UNITS  # their one home
+
+    for key, allowed in (("delimiter", ("auto", *DELIMITERS)), ("pose_format", POSE_FORMATS),
+                         ("position_unit", tuple(POSITION_UNITS)), ("time_unit", tuple(TIME_UNITS))):
+        if r[key] not in allowed:
+            _fail(f"recording.{key}", r[key], "one of " + ", ".join(allowed))
     if not _num(r.gap_factor) or r.gap_factor <= 1:
         _fail("recording.gap_factor", r.gap_factor, "a factor > 1 (median periods)")
     if not 1 <= r.max_line_bytes <= 2 ** 30:
@@ -157,8 +155,10 @@ def _validate_streams(c, r) -> None:
         _fail("recording.joints", r.joints, "one of actual_q (the encoders), target_q (the commanded joints), or null "
                                             "(actual_q with recording.pose_log, else recording.q_columns)")
     joint_prefix(r)
-    if r.pose_time_unit is not None and r.pose_time_unit not in ("s", "ms", "us", "ns"):
-        _fail("recording.pose_time_unit", r.pose_time_unit, "one of s, ms, us, ns, or null (recording.time_unit)")
+    from ur10fd.io.robot_log import TIME_UNITS
+
+    if r.pose_time_unit is not None and r.pose_time_unit not in TIME_UNITS:
+        _fail("recording.pose_time_unit", r.pose_time_unit, f"one of {', '.join(TIME_UNITS)}, or null (recording.time_unit)")
     if not isinstance(r.pose_time_column, str) or not r.pose_time_column.strip():
         _fail("recording.pose_time_column", r.pose_time_column, "the tracker file's time column name")
     time_offset(r)
