@@ -480,7 +480,7 @@ def test_giant_exported_network_is_refused_before_building(exported_json, tmp_pa
     (lambda s: s["network"]["layers"][1]["weight"][4].pop(), "has a row of 12, expected rows of 13"),
     (lambda s: s["network"]["layers"][0].update(bias=s["network"]["layers"][0]["bias"][:-1]), "has 12 entries"),
     (lambda s: s["normalisation"].update(xmin=s["normalisation"]["xmin"][:5]), "normalisation.xmin has 5 entries"),
-    (lambda s: s.update(feature_order=s["feature_order"][:5]), "feature_order has 5 names but the network has 6"),
+    (lambda s: s.update(feature_order=s["feature_order"][:5]), "feature_order has 5 names but the model has 6"),
     (lambda s: s["network"]["layers"][0].update(weight="abc"), "network.layers[0].weight must be a list"),
     (lambda s: s["network"].update(layers="abc"), "network.layers must be a list"),
     (lambda s: s["network"].update(input_mapminmax=[1, 2]), "network.input_mapminmax must be an object"),
@@ -544,7 +544,7 @@ def test_five_outputs_with_seven_class_names_are_refused_by_export(exported_json
     out = spec["network"]["layers"][2]
     out["weight"], out["bias"] = out["weight"][:5], out["bias"][:5]
     js = write_json(tmp_path / "five.json", spec)
-    refused(export, js, tmp_path / "a", path=js, match="class_order has 7 names but the network has 5")
+    refused(export, js, tmp_path / "a", path=js, match="class_order has 7 names but the model has 5")
 
     def five(c):
         c["model"]["n_classes"] = 5

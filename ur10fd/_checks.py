@@ -22,7 +22,23 @@ def non_negative(name: str, value: Any) -> float:
     return v
 
 
+def is_number(value: Any) -> bool:
+    """A finite real number (an ``int`` or ``float``, never a ``bool``)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def names(value: Any, n: int, what: str, where: str, allow_empty: bool = False) -> list:
+    """A list of ``n`` strings (or none, with ``allow_empty``): ``where: what ...`` in one line otherwise."""
+    if not isinstance(value, (list, tuple)) or not all(isinstance(s, str) for s in value):
+        raise ValueError(f"{where}: {what} must be a list of strings")
+    if len(value) != n and not (allow_empty and len(value) == 0):
+        raise ValueError(f"{where}: {what} has {len(value)} names but the model has {n}")
+    return list(value)
+
+
 def finite(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):

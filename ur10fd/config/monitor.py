@@ -4,13 +4,13 @@ stop a job with one line naming the key and what is allowed."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, List, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
+from ur10fd import _checks
 from ur10fd.config.schema import ScenarioConfig
 from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.online import (
@@ -124,10 +124,6 @@ def _fail(key: str, value: Any, allowed: str) -> None:
     raise ValueError(f"{key}={value!r} is not allowed: must be {allowed}")
 
 
-def _num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def check_recording_formats(r) -> None:
     """The ``recording.*`` keys that say how a log is written (delimiter, pose format, units, gap
     factor, line length): one line naming the first wrong one (the monitor's and commissioning's)."""
@@ -137,7 +133,7 @@ def check_recording_formats(r) -> None:
                          ("position_unit", tuple(POSITION_UNITS)), ("time_unit", tuple(TIME_UNITS))):
         if r[key] not in allowed:
             _fail(f"recording.{key}", r[key], "one of " + ", ".join(allowed))
-    if not _num(r.gap_factor) or r.gap_factor <= 1:
+    if not _checks.is_number(r.gap_factor) or r.gap_factor <= 1:
         _fail("recording.gap_factor", r.gap_factor, "a factor > 1 (median periods)")
     if not 1 <= r.max_line_bytes <= 2 ** 30:
         _fail("recording.max_line_bytes", r.max_line_bytes, "an integer in 1..2^30")
@@ -212,7 +208,7 @@ def validate(cfg: DictConfig | dict) -> None:
     check_recording_formats(r)
     for key in ("tcp_offset", "base_offset"):
         v = list(r[key])
-        if len(v) != 6 or not all(_num(x) for x in v):
+        if len(v) != 6 or not all(_checks.is_number(x) for x in v):
             _fail(f"recording.{key}", v, "a pose vector of 6 numbers [x, y, z m, rx, ry, rz rad]")
     bag_options(r.bag)
     _validate_streams(c, r)

@@ -233,13 +233,6 @@ def _int(x, what: str, where: str) -> int:
     return x
 
 
-def _names(x, n: int, what: str, where: str, allow_empty: bool = False) -> None:
-    if not isinstance(x, (list, tuple)) or not all(isinstance(s, str) for s in x):
-        raise ValueError(f"{where}: {what} must be a list of strings")
-    if len(x) != n and not (allow_empty and len(x) == 0):
-        raise ValueError(f"{where}: {what} has {len(x)} names but the model has {n}")
-
-
 def declared_shapes(spec: dict, where: str = "checkpoint") -> tuple[dict, list]:
     """The state-dict shapes ``{key: torch.Size}`` and parameter names of the model ``spec``
     (``{name, kwargs, in_features, n_classes}``) declares, built on the meta device (no memory)
@@ -306,8 +299,8 @@ def check_checkpoint(ckpt: dict, where: str = "checkpoint") -> None:
         raise ValueError(f"{where}: trainer must be a dict")
     if trainer and trainer.get("best_model_state"):
         _check_state(trainer["best_model_state"], shapes, "best-model weight", where)
-    _names(ckpt["class_names"], C, "class_names", where)
-    _names(ckpt["feature_names"], F, "feature_names", where)
+    _checks.names(ckpt["class_names"], C, "class_names", where)
+    _checks.names(ckpt["feature_names"], F, "feature_names", where)
     _check_scaler(ckpt["scaler"], F, where)
     _check_optimizer(ckpt.get("optimizer"), spec["state"], param_names, where)
     _check_config(ckpt, where)
@@ -378,7 +371,7 @@ def _check_scaler(sc, F: int, where: str) -> None:
         _positive_number(sc.get("eps", 1e-6), "eps", where)
         if sc.get("clip") is not None:
             _positive_number(sc["clip"], "clip (null: no clipping)", where)
-    _names(sc.get("feature_names", ()), F, "scaler feature_names", where, allow_empty=True)
+    _checks.names(sc.get("feature_names", ()), F, "scaler feature_names", where, allow_empty=True)
 
 
 #: Optimiser state entries keyed by name rather than by parameter: ``TrainGDX``'s and ``TrainSCG``'s

@@ -92,13 +92,6 @@ def make_baseline(name: str, robot: Robot, **params) -> "Baseline":
 # --------------------------------------------------------------------------------------------
 # Parameter and input checks
 # --------------------------------------------------------------------------------------------
-def _number(name: str, value) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    return _checks.finite(name, value)
-
-
-_int = _checks.integer  # the one integer check (ur10fd._checks)
 
 
 _probabilities = _checks.probabilities  # the one probability-list check (ur10fd._checks)
@@ -138,9 +131,9 @@ class Baseline:
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be a ur10fd Robot (ur10fd.sim.robot.load_robot), got {type(robot).__name__}")
         self.robot = robot
-        self.position_mm = _checks.non_negative("position_mm", _number("position_mm", position_mm))
-        self.orientation_deg = _checks.non_negative("orientation_deg", _number("orientation_deg", orientation_deg))
-        self.window = _int("window", window, 1, MAX_WINDOW)
+        self.position_mm = _checks.non_negative("position_mm", _checks.finite("position_mm", position_mm))
+        self.orientation_deg = _checks.non_negative("orientation_deg", _checks.finite("orientation_deg", orientation_deg))
+        self.window = _checks.integer("window", window, 1, MAX_WINDOW)
         self.sigma_mm = max(self.position_mm, NOISE_FLOOR_MM)
         self.sigma_deg = max(self.orientation_deg, NOISE_FLOOR_DEG)
         self.class_names = ["no_fault"] + [f"joint{j}" for j in range(1, robot.dof + 1)]
@@ -228,15 +221,15 @@ class Bayes(Baseline):
                  window: int = 1, no_fault_prior: Optional[float] = None, max_faulty: int = 1,
                  n_faulty_prior: Optional[Sequence[float]] = None):
         super().__init__(robot, position_mm, orientation_deg, window)
-        self.fault_deg = _checks.positive("fault_deg", _number("fault_deg", fault_deg))
+        self.fault_deg = _checks.positive("fault_deg", _checks.finite("fault_deg", fault_deg))
         if no_fault_prior is not None:
-            p = _number("no_fault_prior", no_fault_prior)
+            p = _checks.finite("no_fault_prior", no_fault_prior)
             if not 0 < p < 1:
                 raise ValueError(f"no_fault_prior must be in (0, 1) (or null: uniform over the classes), got {no_fault_prior!r}")
             no_fault_prior = p
         self.no_fault_prior = no_fault_prior
         dof = robot.dof
-        self.max_faulty = _int("max_faulty", max_faulty, 1, dof)
+        self.max_faulty = _checks.integer("max_faulty", max_faulty, 1, dof)
         if n_faulty_prior is not None:
             if no_fault_prior is not None:
                 raise ValueError("no_fault_prior and n_faulty_prior are not allowed together: give one prior")
@@ -416,12 +409,12 @@ class LeastSquares(Baseline):
                  position_mm: float = 0.0, orientation_deg: float = 0.0, window: int = 1,
                  gauss_newton_iters: int = 0, joints: str = "one", offset_prior_deg: float = 10.0):
         super().__init__(robot, position_mm, orientation_deg, window)
-        self.fault_deg = _checks.positive("fault_deg", _number("fault_deg", fault_deg))
+        self.fault_deg = _checks.positive("fault_deg", _checks.finite("fault_deg", fault_deg))
         self.threshold_deg = (self.fault_deg / 2 if threshold_deg is None else
-                              _checks.positive("threshold_deg", _number("threshold_deg", threshold_deg)))
-        self.gauss_newton_iters = _int("gauss_newton_iters", gauss_newton_iters, 0, MAX_GN_ITERS)
+                              _checks.positive("threshold_deg", _checks.finite("threshold_deg", threshold_deg)))
+        self.gauss_newton_iters = _checks.integer("gauss_newton_iters", gauss_newton_iters, 0, MAX_GN_ITERS)
         self.joints = _checks.one_of("joints", joints, ("one", "all"))
-        self.offset_prior_deg = _checks.positive("offset_prior_deg", _number("offset_prior_deg", offset_prior_deg))
+        self.offset_prior_deg = _checks.positive("offset_prior_deg", _checks.finite("offset_prior_deg", offset_prior_deg))
         self.weights = torch.tensor([1 / self.sigma_mm ** 2] * 3 + [1 / self.sigma_deg ** 2] * 3, dtype=_F64)
         extra = (f", window={self.window}" if self.window != 1 else "") + \
                 (f", gauss_newton_iters={self.gauss_newton_iters}" if self.gauss_newton_iters else "") + \

@@ -17,6 +17,7 @@ from typing import Optional, Sequence
 import torch
 from torch import nn
 
+from ur10fd import _checks
 from ur10fd.learn.normalisation import MinMaxScaler
 from ur10fd.registry import Registry
 
@@ -195,15 +196,6 @@ def _number(x, what: str, where: str) -> float:
     return float(x)
 
 
-def _names(x, n: int, what: str, where: str) -> list:
-    names = _list(x, what, where)
-    if not all(isinstance(s, str) for s in names):
-        raise ValueError(f"{where}: {what} must be a list of strings")
-    if len(names) != n:
-        raise ValueError(f"{where}: {what} has {len(names)} names but the network has {n}")
-    return names
-
-
 def load_exported_bpnn(path: str | Path, sha256: Optional[str] = None) -> tuple[FeedForward, MinMaxScaler, dict]:
     """Load the seed study's exported ``patternnet`` JSON as a ur10fd model.
 
@@ -294,9 +286,9 @@ def _load_exported(path: Path, sha256: Optional[str], where: str) -> tuple[FeedF
     feature_order = spec.get("feature_order")
     class_order = spec.get("class_order")
     if feature_order is not None:
-        feature_order = _names(feature_order, in_features, "feature_order", where)
+        feature_order = _checks.names(_list(feature_order, "feature_order", where), in_features, "feature_order", where)
     if class_order is not None:
-        class_order = _names(class_order, n_classes, "class_order", where)
+        class_order = _checks.names(_list(class_order, "class_order", where), n_classes, "class_order", where)
     weights = [_tensor(layer["weight"], s, f"network.layers[{i}].weight", where)
                for i, (layer, s) in enumerate(zip(layers, shapes))]
     biases = [_tensor(layer["bias"], (s[0],), f"network.layers[{i}].bias", where)

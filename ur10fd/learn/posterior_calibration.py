@@ -46,6 +46,8 @@ from typing import Optional, Sequence
 import numpy as np
 import torch
 
+from ur10fd import _checks
+
 #: The version of the checkpoint entry this ur10fd writes; it reads every version <= this one.
 CALIBRATION_VERSION = 1
 #: The calibration kinds (``posterior_calibration=``); ``none``: the network's own posteriors.
@@ -273,7 +275,7 @@ class PosteriorCalibration:
         if not isinstance(kind, str) or kind not in KINDS:
             raise ValueError(f"calibration.kind {kind!r} is not allowed: must be one of {', '.join(KINDS)}"[:300])
         T = entry.get("temperature", 1.0)
-        if not _number(T) or not T_MIN <= float(T) <= T_MAX:
+        if not _checks.is_number(T) or not T_MIN <= float(T) <= T_MAX:
             raise ValueError(f"calibration.temperature must be a finite number in [{T_MIN:g}, {T_MAX:g}], "
                              f"got {T!r}"[:300])
         if kind == "none" and float(T) != 1.0:
@@ -305,16 +307,12 @@ class PosteriorCalibration:
                    info["nll_after"], bool(entry.get("at_bound", False)), counts, fitted_on[:100])
 
 
-def _number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
 def _json_float(x: float):
     return float(x) if math.isfinite(x) else None
 
 
 def _floats(x, n: int, what: str, lo: float = -math.inf, hi: float = math.inf) -> tuple:
-    if not isinstance(x, (list, tuple)) or len(x) != n or not all(_number(v) for v in x):
+    if not isinstance(x, (list, tuple)) or len(x) != n or not all(_checks.is_number(v) for v in x):
         raise ValueError(f"{what} must be {n} finite numbers, got {x!r}"[:300])
     if not all(lo <= float(v) <= hi for v in x):
         raise ValueError(f"{what} must be in [{lo:g}, {hi:g}], got {list(x)}"[:300])

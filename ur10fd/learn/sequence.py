@@ -55,10 +55,6 @@ PADDINGS = ("zero", "edge")
 # --------------------------------------------------------------------------------------------
 # Checks
 # --------------------------------------------------------------------------------------------
-def _int(name: str, value, low: int, high: int) -> int:
-    return _checks.integer(name, value, low, high)
-
-
 def _dropout(value) -> float:
     if isinstance(value, bool):
         raise ValueError(f"dropout must be a number in [0, 1), got {value!r}")
@@ -80,7 +76,7 @@ def _int_list(name: str, values, low: int, high: int, max_len: int) -> list[int]
     out = []
     for i, v in enumerate(values):
         try:
-            out.append(_int(name, v, low, high))
+            out.append(_checks.integer(name, v, low, high))
         except ValueError as exc:
             raise ValueError(f"{exc} (at [{i}])") from None
     if not 1 <= len(out) <= max_len:
@@ -108,8 +104,8 @@ class SequenceModel(nn.Module):
 
     def __init__(self, in_features: int, n_classes: int, input_map: bool):
         super().__init__()
-        self.in_features = _int("in_features", in_features, 1, MAX_WIDTH)
-        self.n_classes = _int("n_classes", n_classes, 1, MAX_WIDTH)
+        self.in_features = _checks.integer("in_features", in_features, 1, MAX_WIDTH)
+        self.n_classes = _checks.integer("n_classes", n_classes, 1, MAX_WIDTH)
         if not isinstance(input_map, bool):
             raise ValueError(f"input_map must be true or false, got {input_map!r}")
         self.input_map = input_map
@@ -168,8 +164,8 @@ class GRUModel(SequenceModel):
     def __init__(self, in_features: int, n_classes: int, hidden_size: int = 64, num_layers: int = 1,
                  dropout: float = 0.0, input_map: bool = True):
         super().__init__(in_features, n_classes, input_map)
-        self.hidden_size = _int("hidden_size", hidden_size, 1, MAX_WIDTH)
-        self.num_layers = _int("num_layers", num_layers, 1, MAX_LAYERS)
+        self.hidden_size = _checks.integer("hidden_size", hidden_size, 1, MAX_WIDTH)
+        self.num_layers = _checks.integer("num_layers", num_layers, 1, MAX_LAYERS)
         self.dropout = _dropout(dropout)
         H, L = self.hidden_size, self.num_layers
         n = sum(3 * ((in_features if k == 0 else H) * H + H * H + 2 * H) for k in range(L)) + (H + 1) * n_classes
@@ -267,8 +263,8 @@ class TCN(SequenceModel):
                  dilations: Sequence[int] = (1, 2, 4, 8), activation: str = "relu", dropout: float = 0.0,
                  input_map: bool = True):
         super().__init__(in_features, n_classes, input_map)
-        self.channels = _int("channels", channels, 1, MAX_WIDTH)
-        self.kernel_size = _int("kernel_size", kernel_size, 2, MAX_SPAN)
+        self.channels = _checks.integer("channels", channels, 1, MAX_WIDTH)
+        self.kernel_size = _checks.integer("kernel_size", kernel_size, 2, MAX_SPAN)
         self.dilations = _int_list("dilations", dilations, 1, MAX_SPAN, MAX_LAYERS)
         self.activation = _act(activation)
         self.dropout = _dropout(dropout)
@@ -393,7 +389,7 @@ class WindowMLP(SequenceModel):
     def __init__(self, in_features: int, n_classes: int, window: int = 10, hidden: Sequence[int] = (128, 128),
                  activation: str = "gelu", padding: str = "zero", dropout: float = 0.0, input_map: bool = True):
         super().__init__(in_features, n_classes, input_map)
-        self.window = _int("window", window, 1, MAX_SPAN)
+        self.window = _checks.integer("window", window, 1, MAX_SPAN)
         self.hidden = _int_list("hidden", hidden, 1, MAX_WIDTH, MAX_LAYERS)
         self.activation = _act(activation)
         if padding not in PADDINGS:
