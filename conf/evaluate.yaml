@@ -4,5 +4,6 @@
 defaults:
   - eval_schema
   - scenario: default
+  - decision: kofn
   - hydra: default
   - _self_

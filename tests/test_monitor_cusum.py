@@ -103,3 +103,43 @@ def test_a_given_threshold_is_used_as_is(tmp_path):
     c = s["change"]
     assert c["threshold"] == 40.0 and c["threshold_from"] == "decision.threshold" and "fit" not in c
     assert c["episodes"][0]["statistic"] >= 40.0 and c["episodes"][0]["joint"] == 3
+
+
+# ---- evaluate decision=cusum -------------------------------------------------------------------------------------
+EVAL = ["checkpoint=bayes", "decision=cusum", "test_set=heldout_random", "test_motions=1", "freq=50", "fault=offset",
+        "fault_deg=0.5", "measurement=noisy", "figures=false"]
+
+
+def _evaluate(tmp_path, name, extra):
+    from ur10fd.jobs.evaluation import evaluate
+
+    ov = [*EVAL, *extra]
+    return evaluate(compose_config("evaluate", ov), tmp_path / name, ov)
+
+
+def test_evaluate_scores_the_cusum_along_every_run(tmp_path):
+    """evaluate decision=cusum: every faulty run alarms on its joint after the onset (0.5 deg at
+    0.1 mm is far above the threshold), no healthy run alarms at a threshold of 12 nats, and the
+    counts add up; the fitted threshold is recorded when none is given."""
+    m = _evaluate(tmp_path, "given", ["onset_s=3", "decision.threshold=12"])
+    c = m["change"]
+    assert c["threshold"] == 12.0 and c["faulty_runs"] == 6
+    assert c["detected"] + c["false_alarm_first"] + c["wrong_joint"] + c["missed"] == c["faulty_runs"]
+    assert c["detected"] == 6 and c["healthy_alarms"] == 0 and 0 <= c["delay_s"]["median"] <= c["delay_s"]["max"] < 1
+    with pytest.raises(ValueError, match="decision=cusum cannot fit its threshold on decision.healthy_hours=0.05: "
+                                         "the healthy llr never make the statistic rise above 0"):
+        _evaluate(tmp_path, "exact", ["decision.healthy_hours=0.05"])  # bayes at 0.5 deg: no healthy excursion at all
+    ov = ["checkpoint=workspace", "freq=125", "fault_deg=0.1", "decision.false_alarms_per_hour=60",
+          "decision.healthy_hours=0.5"]
+    f = _evaluate(tmp_path, "fitted", ov)["change"]
+    assert f["threshold_from"] == "fitted" and f["threshold"] == f["fit"]["h"] and f["healthy"]["hours"] >= 0.5
+
+
+@pytest.mark.parametrize("extra, what", [
+    (["window=5"], "decision=cusum with window=5 is not allowed"),
+    (["decision.healthy_hours=-1"], "decision.healthy_hours=-1.0 is not allowed"),
+])
+def test_evaluate_refuses_a_cusum_it_cannot_score(tmp_path, extra, what):
+    with pytest.raises(ValueError) as e:
+        _evaluate(tmp_path, "x", extra)
+    assert what in str(e.value) and "\n" not in str(e.value)

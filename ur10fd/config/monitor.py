@@ -11,7 +11,7 @@ from typing import Any, List, Optional
 from omegaconf import DictConfig, OmegaConf
 
 from ur10fd import _checks
-from ur10fd.config.schema import ScenarioConfig
+from ur10fd.config.schema import AlarmDecision, ScenarioConfig
 from ur10fd.io.checkpoint import resolve_checkpoint
 from ur10fd.online import (
     DecisionParams,  # the decision node's schema is the decision logic's own parameters
@@ -27,33 +27,31 @@ CUSUM_KEYS = ("false_alarms_per_hour", "threshold", "reset_after_alarm", "health
 
 
 @dataclass
-class DecisionConfig(JointParams, DecisionParams):
+class DecisionConfig(JointParams, DecisionParams, AlarmDecision):
     """The ``decision`` node, ``name`` its rule (``decision=kofn``, the default, or ``decision=cusum``):
     ``kofn``: the class decision's smoothing and hysteresis (:class:`DecisionParams`: ``smoothing``,
     ``alpha``, ``n``, ``enter``, ``exit``, on the posteriors); ``cusum``: Page's CUSUM per joint on
     the per-sample log-likelihood ratios against no fault (:class:`~ur10fd.online.decision.CusumDecision`),
-    its threshold fitted for ``false_alarms_per_hour`` on ``healthy_hours`` of simulated healthy
-    motion (or ``threshold`` nats); and the per-joint hysteresis
+    its keys :class:`~ur10fd.config.schema.AlarmDecision`'s; and the per-joint hysteresis
     (:class:`~ur10fd.online.decision.JointParams`: ``joint_on``, ``joint_off``, ``joint_on_samples``,
     ``joint_off_samples``, ``offset_on_deg``, ``offset_off_deg``, for a model that answers per joint)."""
-
-    name: str = "kofn"  # kofn | cusum
-    false_alarms_per_hour: float = 0.125  # cusum: the operator's rate (0.125: one false alarm in 8 hours of motion)
-    threshold: Optional[float] = None  # cusum: a fixed threshold (nats); null: fitted from the rate
-    reset_after_alarm: bool = False  # cusum: false: the first alarm latches (until the monitor restarts); true: restart after each (count every false alarm of a long healthy run)
-    healthy_hours: float = 1.0  # cusum: simulated healthy motion the threshold is fitted on (the model's scenario)
 
     def __post_init__(self):
         DecisionParams.__post_init__(self)
         JointParams.__post_init__(self)
-        if self.name not in DECISION_RULES:
-            raise ValueError(f"decision={self.name!r} is not allowed: must be one of {', '.join(DECISION_RULES)}")
-        from ur10fd.online.change import ChangeParams
+        check_alarm_decision(self)
 
-        ChangeParams("cusum", self.false_alarms_per_hour, self.threshold, self.reset_after_alarm)
-        h = self.healthy_hours
-        if isinstance(h, bool) or not isinstance(h, (int, float)) or not 0.01 <= h <= 1000:
-            raise ValueError(f"decision.healthy_hours={h!r} is not allowed: must be a number of hours in [0.01, 1000]")
+
+def check_alarm_decision(d) -> None:
+    """The rule and the CUSUM keys of a ``decision`` node (the monitor's or evaluate's), one line each."""
+    if d.name not in DECISION_RULES:
+        raise ValueError(f"decision={d.name!r} is not allowed: must be one of {', '.join(DECISION_RULES)}")
+    from ur10fd.online.change import ChangeParams
+
+    ChangeParams("cusum", d.false_alarms_per_hour, d.threshold, d.reset_after_alarm)
+    h = d.healthy_hours
+    if isinstance(h, bool) or not isinstance(h, (int, float)) or not 0.01 <= h <= 1000:
+        raise ValueError(f"decision.healthy_hours={h!r} is not allowed: must be a number of hours in [0.01, 1000]")
 
 
 @dataclass

@@ -96,6 +96,21 @@ class TrainConfig(ScenarioConfig):
 
 
 @dataclass
+class AlarmDecision:
+    """The ``decision`` group's rule (``decision=kofn``, the default, or ``decision=cusum``) and the
+    CUSUM's keys: its threshold fitted for ``false_alarms_per_hour`` on ``healthy_hours`` of
+    simulated healthy motion of the model's own scenario, or ``threshold`` nats. The monitor's
+    node (``ur10fd.config.monitor.DecisionConfig``) adds the k-of-n rule's and the per-joint keys;
+    evaluate's is this one (``decision=cusum`` adds metrics.json's ``change``)."""
+
+    name: str = "kofn"  # kofn | cusum
+    false_alarms_per_hour: float = 0.125  # cusum: the operator's rate (0.125: one false alarm in 8 hours of motion)
+    threshold: Optional[float] = None  # cusum: a fixed threshold (nats); null: fitted from the rate
+    reset_after_alarm: bool = False  # cusum: false: the first alarm latches; true: restart after each (count every false alarm)
+    healthy_hours: float = 1.0  # cusum: simulated healthy motion the threshold is fitted on (the model's scenario)
+
+
+@dataclass
 class EvalConfig(ScenarioConfig):
     """``python -m ur10fd.evaluate``: the scenario keys the user sets are applied to the
     checkpoint's own training scenario (the study's defaults for its exported network); the rest
@@ -109,6 +124,7 @@ class EvalConfig(ScenarioConfig):
     test_seed: int = 0  # which motions of the set (0..9999)
     window: int = 1  # samples a decision sees: the causal window k-window+1..k of one motion; scored where it is full
     baseline: BaselineOptions = field(default_factory=lambda: BaselineOptions())  # checkpoint=bayes / ls options
+    decision: AlarmDecision = field(default_factory=AlarmDecision)  # decision=cusum: alarms at a chosen false-alarm rate (metrics.json change)
     figures: bool = True
     tensorboard: bool = False  # the figures (reliability diagram, confusion matrix, ROC) also as TensorBoard images in tensorboard/
     overwrite: bool = False  # run into a folder that holds an earlier run (it is moved aside whole, never mixed)

@@ -73,10 +73,71 @@ def fit_threshold(diagnoser, sc, sample_hz: float, false_alarms_per_hour: float,
     if not np.isfinite(llr).all():
         raise ValueError("the model's evidence on healthy motion is not finite: no threshold can be fitted "
                          "(give decision.threshold=)")
-    fit = threshold_for_rate(torch.from_numpy(llr), sample_hz, false_alarms_per_hour)
+    try:
+        fit = threshold_for_rate(torch.from_numpy(llr), sample_hz, false_alarms_per_hour)
+    except ValueError as exc:
+        raise ValueError(f"decision=cusum cannot fit its threshold on decision.healthy_hours={hours:g}: {exc}; raise "
+                         "decision.healthy_hours, or give decision.threshold= (nats)") from None
     return fit, {"healthy": made, "fit": fit.as_dict(), "describe": fit.describe()}
 
 
 def alarm_rate(n_alarms: int, duration_s: float):
     """Alarms per hour of a run (None for an empty one)."""
     return n_alarms / (duration_s / 3600.0) if duration_s > 0 and math.isfinite(duration_s) else None
+
+
+def cusum_scores(diagnoser, sc, decision, log_post: torch.Tensor, Y: torch.Tensor, rows, n_classes: int) -> dict:
+    """``evaluate decision=cusum``: Page's CUSUM over each scored run (a motion x class, from its first
+    sample), on the per-sample log-likelihood ratios of ``log_post`` (N, C) (a classifier's
+    calibrated log-posteriors or logits: the normalisation cancels in the ratios) with the prior they
+    carry divided out, its threshold ``decision.threshold`` or fitted (:func:`fit_threshold`, on
+    healthy motion the runs never saw). metrics.json's ``change``: the threshold and its fit; the
+    healthy runs' alarms with renewal (false alarms per hour of healthy motion); per faulty run the
+    first alarm (latched): before the fault's first faulty sample a false alarm, on the faulty joint
+    a detection (its delay, s), on another joint a wrong one, none a miss."""
+    from ur10fd.online.change import cusum_batch, renewal_alarm_counts
+
+    hz = float(sc.sample_hz)
+    prior = log_prior(diagnoser, n_classes)
+    out = {"kind": "cusum", "false_alarms_per_hour_asked": float(decision.false_alarms_per_hour)}
+    if decision.threshold is not None:
+        h = float(decision.threshold)
+        out.update({"threshold": h, "threshold_from": "decision.threshold"})
+    else:
+        fit, made = fit_threshold(diagnoser, sc, hz, float(decision.false_alarms_per_hour),
+                                  float(decision.healthy_hours), n_classes)
+        h = fit.h
+        out.update({"threshold": h, "threshold_from": "fitted", **made})
+    lp = log_post.to(torch.float64)
+    llr = (lp[:, 1:] - lp[:, :1]) - torch.from_numpy(prior[1:] - prior[0])
+    healthy_alarms, healthy_s, delays, false, wrong, missed, n_faulty = 0, 0.0, [], 0, 0, 0, 0
+    for r in torch.unique(rows.run).tolist():
+        idx = torch.nonzero(rows.run == r).flatten()
+        x, y = llr[idx], Y[idx]
+        faulty = torch.nonzero(y != 0).flatten()
+        if len(faulty) == 0:  # a healthy run: every alarm is false, counted with renewal
+            healthy_alarms += int(renewal_alarm_counts(x[None], [h])[0])
+            healthy_s += len(idx) / hz
+            continue
+        n_faulty += 1
+        first = int(faulty[0])
+        a = cusum_batch(x, h)
+        k = int(a["alarm"])
+        if k < 0:
+            missed += 1
+        elif k < first:
+            false += 1
+        elif int(a["joint"]) == int(y[first]):
+            delays.append(float(rows.t_s[idx][k] - rows.t_s[idx][first]))
+        else:
+            wrong += 1
+    d = torch.tensor(delays, dtype=torch.float64)
+    out.update({
+        "healthy_hours": healthy_s / 3600.0, "healthy_alarms": healthy_alarms,
+        "false_alarms_per_hour": healthy_alarms / (healthy_s / 3600.0) if healthy_s > 0 else None,
+        "faulty_runs": n_faulty, "detected": len(delays), "false_alarm_first": false, "wrong_joint": wrong,
+        "missed": missed,
+        "delay_s": ({"median": float(d.median()), "p95": float(torch.quantile(d, 0.95)), "max": float(d.max())}
+                    if len(delays) else None),
+    })
+    return out

@@ -219,6 +219,14 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
     m = task.scores(logits, Y)
     calibration = calibration_scores(diag, task, logits, logits if raw is None else raw, Y, m)
     timing = by_time(task, logits, Y, rows, float(scen.onset_s)) if rows is not None else None
+    change = None
+    if cfg.decision.name == "cusum":
+        if task.name != "fault_class" or Y.ndim != 1 or rows is None:
+            raise ValueError(f"decision=cusum is not allowed with checkpoint={cfg.checkpoint}: its task={task.name} "
+                             "gives no class posteriors per sample along runs")
+        from ur10fd.jobs.alarms import cusum_scores
+
+        change = cusum_scores(diag, sc, cfg.decision, logits, Y, rows, logits.shape[1])
     names = task.output_names(robot.dof)
     classifier = task.name == "fault_class"
     result = {
@@ -245,6 +253,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, overrides: Sequence[str] = ()) -> d
         **({} if cfg.split == "test" or Y.ndim != 1 or not classifier
            else {"by_conditioning": by_conditioning(robot, Q, logits, Y)}),
         **({} if timing is None else {"by_time": timing}),
+        **({} if change is None else {"change": change}),
         "trained_on": None if getattr(diag, "config", None) is None else {k: diag.config.get(k) for k in
                                                         ("freq", "fault_deg", "disturbance", "seed", "tag")},
         "config": to_plain(cfg),
@@ -575,6 +584,13 @@ def validate_eval(cfg: DictConfig) -> None:
     if not is_baseline(cfg.checkpoint):
         resolve_checkpoint(cfg.checkpoint)
     windows.check_window(cfg.window)
+    from ur10fd.config.monitor import check_alarm_decision
+
+    check_alarm_decision(cfg.decision)
+    if cfg.decision.name == "cusum" and (cfg.window != 1 or cfg.split != "all"):
+        what = f"window={cfg.window}" if cfg.window != 1 else f"split={cfg.split}"
+        raise ValueError(f"decision=cusum with {what} is not allowed: the CUSUM sums per-sample evidence along whole "
+                         "runs (window=1, split=all)")
     if cfg.test_set is not None:
         from ur10fd.sim.testsets import TEST_SETS
 

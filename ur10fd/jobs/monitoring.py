@@ -247,12 +247,8 @@ def cusum_logic(cfg, diagnoser, diag, hz: float, overrides):
 
         log.info("decision=cusum: fitting the threshold for %g false alarms/h on %g h of healthy motion",
                  float(d.false_alarms_per_hour), float(d.healthy_hours))
-        try:
-            fit, made = fit_threshold(diagnoser, build_scenario(scen, own_motion=False), hz,
-                                      float(d.false_alarms_per_hour), float(d.healthy_hours), diag.n_classes)
-        except ValueError as exc:
-            raise ValueError(f"decision=cusum cannot fit its threshold on decision.healthy_hours={d.healthy_hours:g}: "
-                             f"{exc}; raise decision.healthy_hours, or give decision.threshold= (nats)") from None
+        fit, made = fit_threshold(diagnoser, build_scenario(scen, own_motion=False), hz,
+                                  float(d.false_alarms_per_hour), float(d.healthy_hours), diag.n_classes)
         h = fit.h
         log.info("decision=cusum: %s", fit.describe())
         record.update({"threshold": h, "threshold_from": "fitted", **made})
