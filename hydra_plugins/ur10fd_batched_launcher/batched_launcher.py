@@ -68,6 +68,86 @@ def _execute(indices: Sequence[int], configs: Sequence[DictConfig], hydra_contex
     return run_in_worker(indices, configs, hydra_context, task_function, options)
 
 
+class DerivedCompositions:
+    """``load_sweep_config`` of one config loader, each job's config derived from one composition:
+    Hydra's own ``load_sweep_config`` runs for every job (its overrides parsed and checked, the
+    config-value overrides applied, ``hydra.overrides``, ``hydra.runtime``, ``hydra.job`` filled
+    in), but the two costly steps, the defaults list and the merge of its config files (about
+    0.25 s a job), run once per choice of the config groups: jobs whose group overrides (and
+    Hydra's) are the same share them, as a copy. (A config-value override cannot change the
+    defaults list: its interpolations name config groups only.) The sweeper's check of every
+    job's config and the launcher's composition of it both go through it, so an 8-seed sweep
+    composes once where it composed 16 times; and the config the sweeper checked is the one the
+    launcher gets (once: a second request for the same job derives a new one)."""
+
+    def __init__(self, loader: Any) -> None:
+        self.loader = loader
+        self.original = loader.load_sweep_config
+        self.defaults: Dict[tuple, Any] = {}  # (config, flags, group overrides) -> Hydra's DefaultsList
+        self.composed: Dict[int, DictConfig] = {}  # id(a cached defaults list) -> its merged config, untouched
+        self.made: Dict[tuple, DictConfig] = {}  # (master, job overrides) -> the config handed out once
+
+    def __call__(self, master_config: DictConfig, sweep_overrides: List[str]) -> DictConfig:
+        key = (id(master_config), tuple(sweep_overrides))
+        made = self.made.pop(key, None)
+        if made is not None:
+            return made
+        cfg = self._derive(master_config, sweep_overrides)
+        self.made[key] = cfg
+        return cfg
+
+    def _derive(self, master_config: DictConfig, sweep_overrides: List[str]) -> DictConfig:
+        import copy
+        import dataclasses
+
+        from hydra._internal import config_loader_impl as impl
+
+        real_defaults = getattr(impl, "create_defaults_list", None)
+        real_compose = getattr(self.loader, "_compose_config_from_defaults_list", None)
+        if real_defaults is None or real_compose is None:  # another Hydra: compose every job
+            return self.original(master_config, sweep_overrides)
+
+        def defaults_list(repo, config_name, overrides_list, prepend_hydra, skip_missing):
+            groups, values = [], []
+            for ov in overrides_list:  # Hydra's own split (hydra._internal.defaults_list.Overrides)
+                if not ov.is_sweep_override() and (isinstance(ov.value(), dict) or
+                                                   not repo.group_exists(ov.key_or_group)):
+                    values.append(ov)
+                else:
+                    groups.append(ov.input_line)
+            key = (config_name, prepend_hydra, skip_missing, tuple(groups))
+            hit = self.defaults.get(key)
+            if hit is None:
+                made = real_defaults(repo, config_name, overrides_list, prepend_hydra, skip_missing)
+                if [o.input_line for o in made.config_overrides] == [o.input_line for o in values]:
+                    self.defaults[key] = made
+                return made
+            return dataclasses.replace(hit, config_overrides=values)
+
+        def compose(defaults, repo):
+            cached = next((d for d in self.defaults.values() if d.defaults is defaults), None)
+            if cached is None:
+                return real_compose(defaults, repo)
+            base = self.composed.get(id(defaults))
+            if base is None:
+                base = self.composed[id(defaults)] = real_compose(defaults, repo)
+            return copy.deepcopy(base)
+
+        impl.create_defaults_list = defaults_list
+        self.loader._compose_config_from_defaults_list = compose
+        try:
+            return self.original(master_config, sweep_overrides)
+        finally:
+            impl.create_defaults_list = real_defaults
+            del self.loader._compose_config_from_defaults_list
+
+
+def derive_compositions(loader: Any) -> None:
+    """Route ``loader.load_sweep_config`` through :class:`DerivedCompositions` (once)."""
+    if not isinstance(getattr(loader, "load_sweep_config", None), DerivedCompositions):
+        loader.load_sweep_config = DerivedCompositions(loader)
+
+
 class BatchedLauncher(Launcher):
     def __init__(self, n_jobs: int = 1, max_group: int = 64, compile: bool = False, fast_tanh: bool = False) -> None:
         _check(n_jobs, max_group)
@@ -79,6 +159,7 @@ class BatchedLauncher(Launcher):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
         self.config, self.hydra_context, self.task_function = config, hydra_context, task_function
+        derive_compositions(hydra_context.config_loader)
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from ur10fd.jobs import entry
@@ -116,6 +197,9 @@ class BatchedLauncher(Launcher):
                 # (ur10fd.jobs.entry.sweep_subdir), whichever worker runs it
                 cfg.hydra.sweep.subdir = str(OmegaConf.select(cfg, "hydra.sweep.subdir"))
             configs.append(cfg)
+        made = getattr(self.hydra_context.config_loader.load_sweep_config, "made", None)
+        if made is not None:  # handed out: none is kept for a later batch of the sweep
+            made.clear()
         from ur10fd.jobs.batched_training import plan
 
         if self.config.hydra.job.name == "train":
