@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from real_arms import LAG_S, MARKER, NOISE_DEG, NOISE_MM, OFFSET_S, TRACKER_IN_BASE, reading_keys, simulate
 
 from ur10fd.io.commissioning import CommissioningFileError, commission, load_commissioning
-from ur10fd.io.tracker import TrackerSpec, simulate_streams
 from ur10fd.learn.commissioning import (
     ArmModel,
     JointInterpolator,
@@ -41,37 +41,21 @@ from ur10fd.learn.commissioning import (
     kinematic_parameters,
 )
 from ur10fd.sim.calibration import draw_true_arm, nominal_origins, origin_transforms
-from ur10fd.sim.faults import FaultSpec
-from ur10fd.sim.plant import Plant
 from ur10fd.sim.robot import load_robot
 from ur10fd.sim.rotations import pose_vector_to_matrix
-from ur10fd.sim.trajectory import make_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
-TRACKER_IN_BASE = (1.6, -1.1, 0.5, 0.1, -0.2, 2.6)  # 2.0 m from the base
-MARKER = (0.03, -0.02, 0.05, 0.3, 0.1, 0.5)
-NOISE_MM, NOISE_DEG, OFFSET_S, LAG_S = 0.03, 0.006, 0.037, 0.004
-CENTRE_DEG = [0, -90, 90, -90, 90, 0]
 Z_MAX = 4.5
 CHI2_18_999 = 42.31  # chi-square, 18 degrees of freedom: 99.9 % point
 
 
 def _simulate(d: Path, seed: int, duration_s: float, moving=range(6), rate_hz=120.0, offset_s=OFFSET_S):
     """A true arm (seed), a random motion of ``duration_s`` moving the joints ``moving`` (the others
-    held), the two files; returns (true calibration, SimulatedStreams, trajectory, recording keys)."""
-    d.mkdir(parents=True, exist_ok=True)
+    held), the two files (:func:`real_arms.simulate`); returns (true calibration, SimulatedStreams,
+    trajectory, recording keys)."""
     cal = draw_true_arm("ur10", seed=seed)
-    true = load_robot("ur10", calibration=cal)
-    span = [170.0 if j in moving else 0.0 for j in range(6)]
-    traj = make_trajectory("random", duration_s=duration_s, seed=seed, robot=true,
-                           lower_deg=[c - s for c, s in zip(CENTRE_DEG, span)],
-                           upper_deg=[c + s for c, s in zip(CENTRE_DEG, span)])
-    spec = TrackerSpec(tracker_in_base=TRACKER_IN_BASE, marker_in_tool0=MARKER, rate_hz=rate_hz, time_offset_s=offset_s,
-                       position_noise_mm=NOISE_MM, orientation_noise_deg=NOISE_DEG, seed=seed)
-    sim = simulate_streams(d / "joints.csv", d / "tracker.csv", Plant(true, FaultSpec(offset_deg=0.0)), traj, 125.0, 0,
-                           spec, servo_lag_s=LAG_S, t0_s=1000.0)
-    rec = {k: v for k, v in sim.recording().items() if k not in ("base_offset", "tcp_offset", "time_offset_s")}
-    return cal, sim, traj, rec
+    sim, traj = simulate(d, load_robot("ur10", calibration=cal), seed, duration_s, moving, rate_hz, offset_s)
+    return cal, sim, traj, reading_keys(sim)
 
 
 @pytest.fixture(scope="module")
