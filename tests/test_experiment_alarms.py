@@ -118,7 +118,7 @@ def test_the_measured_false_alarm_rates_are_the_counts_over_the_hours():
             method, key = ("bound" if how == "Wald-Lorden bound" else "fit"), chosen[rate_cell]
         at = u["test"]["thresholds"][method][key]
         if method != "zero":
-            assert h_cell == f"{at['h']:.3f}"
+            assert h_cell == (f"{at['h']:.3f}" if at["h"] >= 0.001 else f"{at['h']:.2g}")
         if method == "fit":
             assert math.isclose(u["fit"]["fits"][key]["h"], at["h"])
         k, hours = at["alarms"], u["test"]["hours"]
